@@ -18,13 +18,19 @@ pub struct StageStamp {
 
 /// FNV-1a 64-bit hash of a string, as hex: the key of a stage's inputs.
 pub fn key_of(inputs: &str) -> String {
-    let h = inputs.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    key_of_bytes(inputs.as_bytes())
+}
+
+/// FNV-1a 64-bit hash of bytes (e.g. a file's content), as hex.
+pub fn key_of_bytes(bytes: &[u8]) -> String {
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
     format!("{h:016x}")
 }
 
 /// Runs `produce` into `dir` unless `dir/stage.json` says it already ran with the same `key`
 /// (and `force` is off). Returns the stage's wall time (the cached one when skipped) and whether
-/// it ran. A stage that fails leaves no stamp, so it is redone next time.
+/// it ran. A stage that runs starts from an empty `dir`; one that fails leaves no stamp, so it is
+/// redone next time.
 pub fn run_stage(
     dir: &Path,
     stage: &str,
@@ -41,7 +47,10 @@ pub fn run_stage(
     {
         return Ok((stamp.seconds, false));
     }
-    std::fs::remove_file(&stamp_path).ok();
+    // Whatever an interrupted or stale run left here is not trusted: start from an empty folder.
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).with_context(|| format!("clearing {}", dir.display()))?;
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let start = std::time::Instant::now();
     produce(dir).with_context(|| format!("stage `{stage}` in {}", dir.display()))?;

@@ -2,7 +2,7 @@
 //! budgets. Everything is validated before any work starts.
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Reconstruction methods compared on the same scenes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -44,7 +44,8 @@ pub struct SceneSet {
     pub seeds: Vec<u64>,
 }
 
-/// `[render]`: the panoramic views the NeRF and COLMAP see.
+/// `[render]`: the panoramic views the NeRF and COLMAP see (overrides of the preset's
+/// `[rigs.panoramic]` and `[render]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RenderBudget {
@@ -63,16 +64,98 @@ impl Default for RenderBudget {
     }
 }
 
-/// `[grasp]`: how many grasps per object are executed.
+/// `[grasp]`: grasp prediction and how many grasps per object are executed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GraspBudget {
     /// Top-k grasps per object executed in the twin (Table II) and scored (Table I uses 1/5/10).
     pub top_k: usize,
+    /// Seed points per object of the candidate sampler (None: the grasp stage's default).
+    pub seeds_per_object: Option<usize>,
 }
 impl Default for GraspBudget {
     fn default() -> Self {
-        GraspBudget { top_k: 10 }
+        GraspBudget { top_k: 10, seeds_per_object: None }
+    }
+}
+
+/// `[nerf]`: training budget and density-cloud extraction of the `nerf` methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NerfBudget {
+    /// Training time budget, s (training only).
+    pub budget_s: f64,
+    /// Hold out every k-th panoramic view for the PSNR/SSIM/depth figures.
+    pub holdout_every: usize,
+    /// Density threshold of the cloud the pipeline uses, 1/m.
+    pub sigma: f32,
+    /// Grid cells along the longest axis of the scene bound for the cloud.
+    pub resolution: usize,
+    /// Further thresholds (1/m) whose clouds are scored for the completeness-vs-σ plot (no
+    /// grasping); empty: none.
+    pub sigma_sweep: Vec<f32>,
+}
+impl Default for NerfBudget {
+    fn default() -> Self {
+        NerfBudget { budget_s: 240.0, holdout_every: 8, sigma: 10.0, resolution: 256, sigma_sweep: Vec::new() }
+    }
+}
+
+/// `[prior]`: the shape prior of the `nerf+prior` method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PriorSettings {
+    /// Prior file; a relative path is relative to the config file's folder.
+    pub path: PathBuf,
+    /// Symmetry classes of the pose stage that are completed (`key_region`: the mugs).
+    pub classes: Vec<String>,
+}
+impl Default for PriorSettings {
+    fn default() -> Self {
+        PriorSettings { path: PathBuf::from("../../priors/mug.prior"), classes: vec!["key_region".into()] }
+    }
+}
+
+/// `[colmap]`: the COLMAP baseline's feature budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ColmapSettings {
+    /// SIFT features per image.
+    pub max_features: u32,
+}
+impl Default for ColmapSettings {
+    fn default() -> Self {
+        ColmapSettings { max_features: 8192 }
+    }
+}
+
+/// `[twin]`: how grasps are chosen for and executed in the twin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TwinSettings {
+    /// `arm` (UR3e + 2F-85, the paper's Table II) or `floating` (the gripper alone).
+    pub mode: String,
+    /// Grasps whose approach direction has a world z component above this are not executed (the
+    /// arm stands on the desk and cannot come from below; 0 keeps side and top grasps). In [-1, 1].
+    pub approach_max_z: f64,
+}
+impl Default for TwinSettings {
+    fn default() -> Self {
+        TwinSettings { mode: "arm".into(), approach_max_z: 0.0 }
+    }
+}
+
+/// `[cloud]`: the common preprocessing of every method's scene cloud.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CloudSettings {
+    /// Voxel size of the down-sampling before segmentation (one point per cube, at the points'
+    /// mean), m; 0 = off.
+    pub voxel_m: f32,
+}
+impl Default for CloudSettings {
+    fn default() -> Self {
+        CloudSettings { voxel_m: 0.003 }
     }
 }
 
@@ -89,9 +172,24 @@ pub struct BenchConfig {
     /// Render overrides.
     #[serde(default)]
     pub render: RenderBudget,
-    /// Grasp execution budget.
+    /// Preprocessing of every method's cloud.
+    #[serde(default)]
+    pub cloud: CloudSettings,
+    /// NeRF training and cloud extraction.
+    #[serde(default)]
+    pub nerf: NerfBudget,
+    /// Shape prior.
+    #[serde(default)]
+    pub prior: PriorSettings,
+    /// COLMAP baseline.
+    #[serde(default)]
+    pub colmap: ColmapSettings,
+    /// Grasp prediction and execution budget.
     #[serde(default)]
     pub grasp: GraspBudget,
+    /// Grasp execution in the twin.
+    #[serde(default)]
+    pub twin: TwinSettings,
 }
 
 impl BenchConfig {
@@ -99,7 +197,18 @@ impl BenchConfig {
     /// naming the field, before any work starts.
     pub fn load(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading bench config {}", path.display()))?;
-        let config: BenchConfig = toml::from_str(&text).with_context(|| format!("parsing bench config {}", path.display()))?;
+        let mut config: BenchConfig =
+            toml::from_str(&text).with_context(|| format!("parsing bench config {}", path.display()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        if config.prior.path.is_relative() {
+            config.prior.path = dir.join(&config.prior.path);
+        }
+        for s in &mut config.scenes {
+            let is_preset = scenes::spec::PRESETS.iter().any(|(n, _)| *n == s.preset);
+            if !is_preset && Path::new(&s.preset).is_relative() {
+                s.preset = dir.join(&s.preset).to_string_lossy().into_owned();
+            }
+        }
         config.validate().with_context(|| format!("validating bench config {}", path.display()))?;
         Ok(config)
     }
@@ -116,17 +225,104 @@ impl BenchConfig {
             if s.seeds.is_empty() {
                 bail!("`scenes[{i}].seeds` is empty");
             }
-            let spec = scenes::SceneSpec::load(&s.preset).with_context(|| format!("`scenes[{i}].preset` = {:?}", s.preset))?;
             for &seed in &s.seeds {
-                let mut spec = spec.clone();
-                spec.seed = seed;
+                let spec = self.scene_spec(&s.preset, seed).with_context(|| format!("`scenes[{i}].preset` = {:?}", s.preset))?;
                 spec.resolve().with_context(|| format!("`scenes[{i}]` with seed {seed}"))?;
             }
         }
         if self.grasp.top_k == 0 || self.grasp.top_k > 1000 {
             bail!("`grasp.top_k` = {} must be within [1, 1000]", self.grasp.top_k);
         }
+        if self.grasp.seeds_per_object == Some(0) {
+            bail!("`grasp.seeds_per_object` must be at least 1");
+        }
+        let mut seen = std::collections::HashSet::new();
+        for m in &self.methods {
+            if !seen.insert(*m) {
+                bail!("`methods` names `{}` twice", m.name());
+            }
+        }
+        let n = &self.nerf;
+        if !(n.budget_s > 0.0 && n.budget_s <= 86_400.0) {
+            bail!("`nerf.budget_s` = {} must be within (0, 86400] s", n.budget_s);
+        }
+        if !(16..=1024).contains(&n.resolution) {
+            bail!("`nerf.resolution` = {} must be within [16, 1024]", n.resolution);
+        }
+        for (what, s) in std::iter::once(("nerf.sigma", n.sigma)).chain(n.sigma_sweep.iter().map(|&s| ("nerf.sigma_sweep", s))) {
+            if !(s > 0.0 && s.is_finite()) {
+                bail!("`{what}` = {s} must be a positive density, 1/m");
+            }
+        }
+        if let Some(v) = self.render.views
+            && v < 2
+        {
+            bail!("`render.views` = {v} must be at least 2 (the NeRF holds one out)");
+        }
+        for (what, v) in
+            [("render.width", self.render.width), ("render.height", self.render.height), ("render.spp", self.render.spp)]
+        {
+            if v == Some(0) {
+                bail!("`{what}` must be at least 1");
+            }
+        }
+        if !(-1.0..=1.0).contains(&self.twin.approach_max_z) {
+            bail!("`twin.approach_max_z` = {} must be within [-1, 1]", self.twin.approach_max_z);
+        }
+        if !(self.cloud.voxel_m >= 0.0 && self.cloud.voxel_m <= 0.05) {
+            bail!("`cloud.voxel_m` = {} must be within [0, 0.05] m", self.cloud.voxel_m);
+        }
+        if !["arm", "floating"].contains(&self.twin.mode.as_str()) {
+            bail!("`twin.mode` = {:?} must be `arm` or `floating`", self.twin.mode);
+        }
+        if self.methods.contains(&Method::NerfPrior) {
+            if !self.prior.path.is_file() {
+                bail!("`prior.path` = {} is not a file (the `nerf+prior` method needs it)", self.prior.path.display());
+            }
+            const CLASSES: [&str; 4] = ["key_region", "revolute", "prismatic", "irregular"];
+            for c in &self.prior.classes {
+                if !CLASSES.contains(&c.as_str()) {
+                    bail!("`prior.classes` names {c:?}; known: {}", CLASSES.join(", "));
+                }
+            }
+        }
         Ok(())
+    }
+
+    /// The scene spec of `preset` with `seed` and the `[render]` overrides applied (panoramic
+    /// views and image size, samples per pixel): what the `scene` stage resolves.
+    pub fn scene_spec(&self, preset: &str, seed: u64) -> anyhow::Result<scenes::SceneSpec> {
+        let mut spec = scenes::SceneSpec::load(preset)?;
+        spec.seed = seed;
+        if let Some(p) = spec.rigs.panoramic.as_mut() {
+            p.views = self.render.views.unwrap_or(p.views);
+            p.width = self.render.width.unwrap_or(p.width);
+            p.height = self.render.height.unwrap_or(p.height);
+        }
+        if let Some(spp) = self.render.spp {
+            spec.render.spp = spp;
+        }
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// A string that identifies what the config runs, independent of where it is checked out: the
+    /// config with its file paths replaced by file names and content hashes. Its hash is the
+    /// results' `config_hash`, which shards must share to merge.
+    pub fn identity(&self) -> anyhow::Result<String> {
+        let mut c = self.clone();
+        let stamp = |p: &Path| -> String {
+            let name = p.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
+            let bytes = std::fs::read(p).unwrap_or_default();
+            format!("{name}#{}", crate::cache::key_of_bytes(&bytes))
+        };
+        c.prior.path = PathBuf::from(stamp(&self.prior.path));
+        for s in &mut c.scenes {
+            if !scenes::spec::PRESETS.iter().any(|(n, _)| *n == s.preset) {
+                s.preset = stamp(Path::new(&s.preset));
+            }
+        }
+        Ok(serde_json::to_string(&c)?)
     }
 
     /// Every (preset, seed) pair of the config, in order: the scene list a run and its shards

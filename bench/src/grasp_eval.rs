@@ -61,6 +61,7 @@ impl TruthScene {
         Ok(TruthScene { meshes })
     }
     /// A scene from explicit meshes (world frame), e.g. for tests.
+    #[cfg(test)]
     pub fn from_meshes(parts: &[(u32, &str, &scenes::TriMesh)]) -> anyhow::Result<TruthScene> {
         let meshes = parts
             .iter()
@@ -101,6 +102,7 @@ impl TruthGrasp {
         self.outcome == TruthOutcome::Contacts && self.mu_required.is_some_and(|m| m <= mu + 1e-6)
     }
     /// The smallest μ of `grid` at which it succeeds.
+    #[cfg(test)]
     pub fn mu_min(&self, grid: &[f32]) -> Option<f32> {
         grid.iter().copied().find(|&m| self.succeeds_at(m))
     }

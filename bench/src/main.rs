@@ -2,10 +2,8 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
-// The benchmark driver's building blocks (issue 9); the `bench` subcommand that uses them is not
-// wired yet, so they are reached only from their tests for now.
-#[allow(dead_code)]
 mod cache;
+mod cmd_bench;
 mod cmd_colmap;
 mod cmd_complete;
 mod cmd_grasp;
@@ -16,12 +14,13 @@ mod cmd_scene;
 mod cmd_segment;
 mod cmd_sensor;
 mod cmd_twin;
-#[allow(dead_code)]
 mod config;
+mod driver;
+mod figures;
 mod grasp_eval;
-#[allow(dead_code)]
 mod metrics;
-#[allow(dead_code)]
+mod report;
+mod results;
 mod truth;
 
 /// Simulation benchmark and digital twin for grasping transparent objects.
@@ -34,6 +33,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The end-to-end benchmark: `run` a config (every method through every stage, executed in
+    /// the twin, scored against the truth), `compare` two results, `merge` shards, `report`.
+    Bench(cmd_bench::Args),
     /// Train the CPU NeRF on a transforms.json, score held-out views, extract the density cloud.
     Nerf(cmd_nerf::Args),
     /// Resolve a scene spec (file or preset name) and write scene.json and meshes.
@@ -56,9 +58,17 @@ enum Command {
     Sensor(cmd_sensor::Args),
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+/// Runs one `glassgrasp` command line (without the program name) in this process: how the
+/// benchmark runs its stages, so each stage is exactly the command a user would type.
+pub fn run_cli(args: &[String]) -> anyhow::Result<()> {
+    let cli = Cli::try_parse_from(std::iter::once("glassgrasp".to_string()).chain(args.iter().cloned()))
+        .map_err(|e| anyhow::anyhow!("invalid stage command `glassgrasp {}`: {e}", args.join(" ")))?;
+    dispatch(cli.command)
+}
+
+fn dispatch(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Bench(args) => cmd_bench::run(args),
         Command::Nerf(args) => cmd_nerf::run(args),
         Command::Scene(args) => cmd_scene::run(args),
         Command::Twin(args) => cmd_twin::run(args),
@@ -69,8 +79,12 @@ fn main() -> ExitCode {
         Command::Colmap(args) => cmd_colmap::run(args),
         Command::Grasp(args) => cmd_grasp::run(args),
         Command::Sensor(args) => cmd_sensor::run(args),
-    };
-    match result {
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

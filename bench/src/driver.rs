@@ -1,0 +1,808 @@
+//! The benchmark driver: one scene through the shared stages (scene, render, the truth cloud,
+//! the depth sensor, the NeRF, COLMAP) and every method through segmentation, completion
+//! (`nerf+prior`), grasp prediction and execution in the twin, then the join with the truth.
+//!
+//! Each stage runs the `glassgrasp` command a user would type ([`crate::run_cli`]) in its own
+//! folder, cached by [`cache::run_stage`] under a key that chains the keys of its inputs, so a
+//! rerun redoes exactly the stages whose inputs changed or that never finished. Layout of one
+//! scene's folder:
+//!
+//! ```text
+//! scene/ render/ truth/ sensor/ nerf/ nerf_sweep/ colmap/     shared stages (cloud.ply in each method's)
+//! methods/<method>/{segment,complete,match,grasp,twin}/       per method (nerf+prior: `nerf_prior`)
+//! figures/                                                    the report's images of this scene
+//! ```
+//!
+//! Truth joins predictions only in [`evaluate_method`] and in the `match` stage (which renames
+//! segments to the instance ids of the objects they cover, so the grasp and twin stages can be
+//! scored per object); the pipeline stages never see it.
+use crate::cache;
+use crate::config::{BenchConfig, Method};
+use crate::grasp_eval::GraspEval;
+use crate::metrics;
+use crate::results::{
+    Execution, GraspFigures, MethodResult, NerfViews, ObjectResult, PoseError, SceneResult, SegmentMatch, SigmaPoint, TrueObject,
+};
+use crate::truth;
+use anyhow::{Context, bail};
+use glam::Vec3;
+use pipeline::PointCloud;
+use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
+use scenes::ResolvedScene;
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// Points within this height above the desk top (m) are not attributed to objects, and true
+/// surface samples below it (the desk-contact faces no camera sees) are left out of the reference:
+/// the same rule for every method.
+pub const DESK_BAND_M: f32 = 0.003;
+/// A cloud point belongs to the object whose true surface is nearest, if within this distance, m.
+pub const ATTRIBUTION_M: f32 = 0.02;
+/// A segment matches an object when their IoU is at least this.
+pub const MATCH_IOU: f64 = 0.05;
+/// Samples per pixel of the top-down ground-truth render (depth, masks and the report's figure;
+/// the depth and masks come from the pixel-centre ray and do not depend on it).
+const TOP_DOWN_SPP: u32 = 16;
+/// Margin of the truth cloud's desk patch around the objects, m.
+const TRUTH_DESK_MARGIN_M: f32 = 0.08;
+
+/// Mixed into the scene seed for the `truth` method's surface sample.
+const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
+
+/// The version every cache key includes: a new binary redoes every stage.
+const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The folder of a method under `methods/`.
+pub fn method_dir(m: Method) -> &'static str {
+    match m {
+        Method::NerfPrior => "nerf_prior",
+        other => other.name(),
+    }
+}
+
+fn path_arg(p: &Path) -> anyhow::Result<String> {
+    p.to_str().map(str::to_string).with_context(|| format!("path {} is not UTF-8", p.display()))
+}
+
+/// One scene's run: its folder, the config and the stage times.
+pub struct SceneJob<'a> {
+    config: &'a BenchConfig,
+    /// `<out>/scenes/<key>`.
+    pub dir: PathBuf,
+    label: String,
+    force: bool,
+    stage_s: BTreeMap<String, f64>,
+}
+
+impl<'a> SceneJob<'a> {
+    /// A job for scene `key` under `out`.
+    pub fn new(config: &'a BenchConfig, out: &Path, key: &str, force: bool) -> Self {
+        SceneJob { config, dir: out.join("scenes").join(key), label: key.to_string(), force, stage_s: BTreeMap::new() }
+    }
+
+    /// Runs `produce` as stage `name` (folder `self.dir/name`) unless cached; returns its key.
+    fn stage(&mut self, name: &str, inputs: &str, produce: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<String> {
+        let key = cache::key_of(&format!("{VERSION}|{name}|{inputs}"));
+        let dir = self.dir.join(name);
+        eprintln!("[{}] {name} …", self.label);
+        let (seconds, ran) = cache::run_stage(&dir, name, &key, self.force, produce)?;
+        eprintln!("[{}] {name}: {} ({seconds:.1} s)", self.label, if ran { "done" } else { "cached" });
+        self.stage_s.insert(name.to_string(), seconds);
+        Ok(key)
+    }
+
+    /// Runs a `glassgrasp` command line as stage `name`; `{dir}` in an argument is the stage folder.
+    fn command(&mut self, name: &str, inputs: &str, args: &[String]) -> anyhow::Result<String> {
+        let line = args.join(" ");
+        self.stage(name, &format!("{inputs}|{line}"), |dir| {
+            let dir = path_arg(dir)?;
+            let args: Vec<String> = args.iter().map(|a| a.replace("{dir}", &dir)).collect();
+            crate::run_cli(&args)
+        })
+    }
+}
+
+/// Shared-stage products a method needs.
+struct Shared {
+    scene: ResolvedScene,
+    scene_json: PathBuf,
+    scene_key: String,
+    /// Per method: (cloud path, its key) or the error of the stage that should have made it.
+    clouds: HashMap<Method, Result<(PathBuf, String), String>>,
+    nerf_views: Option<NerfViews>,
+    sigma_sweep: Vec<SigmaPoint>,
+}
+
+/// Runs one scene through everything; failures of a method are recorded in its result, a
+/// failure of the shared scene/render stages in the scene's.
+pub fn run_scene(config: &BenchConfig, out: &Path, preset: &str, seed: u64, force: bool) -> SceneResult {
+    let key = crate::results::scene_key(preset, seed);
+    let mut job = SceneJob::new(config, out, &key, force);
+    let mut result = SceneResult {
+        key,
+        preset: preset.to_string(),
+        seed,
+        objects: Vec::new(),
+        stage_s: BTreeMap::new(),
+        nerf_views: None,
+        sigma_sweep: Vec::new(),
+        methods: Vec::new(),
+        error: None,
+    };
+    match shared_stages(&mut job, preset, seed) {
+        Err(e) => result.error = Some(format!("{e:#}")),
+        Ok(shared) => {
+            result.objects = shared
+                .scene
+                .objects
+                .iter()
+                .map(|o| TrueObject {
+                    id: o.id,
+                    name: o.name.clone(),
+                    kind: o.shape.kind().to_string(),
+                    transparent: o.is_transparent(),
+                })
+                .collect();
+            result.nerf_views = shared.nerf_views.clone();
+            result.sigma_sweep = shared.sigma_sweep.clone();
+            for &m in &config.methods {
+                let mut method_stages = BTreeMap::new();
+                let r = run_method(&mut job, &shared, m, &mut method_stages);
+                result.methods.push(match r {
+                    Ok(mut r) => {
+                        r.stage_s = method_stages;
+                        r
+                    }
+                    Err(e) => {
+                        eprintln!("[{}] method {}: {e:#}", job.label, m.name());
+                        MethodResult {
+                            method: m,
+                            error: Some(format!("{e:#}")),
+                            cloud_points: 0,
+                            spurious_segments: 0,
+                            scene_ap: None,
+                            stage_s: method_stages,
+                            objects: Vec::new(),
+                        }
+                    }
+                });
+            }
+            if let Err(e) = crate::figures::scene_figures(&job.dir, &shared.scene, &result) {
+                eprintln!("[{}] figures: {e:#}", job.label);
+            }
+        }
+    }
+    result.stage_s = job.stage_s.iter().filter(|(k, _)| !k.starts_with("methods/")).map(|(k, v)| (k.clone(), *v)).collect();
+    result
+}
+
+fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<Shared> {
+    let config = job.config;
+    let spec = config.scene_spec(preset, seed)?;
+    let spec_text = serde_json::to_string(&spec).context("serialising the scene spec")?;
+    let scene_key = job.stage("scene", &spec_text, |dir| {
+        spec.resolve().with_context(|| format!("resolving `{preset}` with seed {seed}"))?.export(dir)?;
+        Ok(())
+    })?;
+    let scene_json = job.dir.join("scene/scene.json");
+    let scene = ResolvedScene::load(&scene_json)?;
+    let sj = path_arg(&scene_json)?;
+    let render_key = job.stage("render", &scene_key, |dir| {
+        let d = path_arg(dir)?;
+        crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "panoramic"]))?;
+        if scene.rig("top_down").is_some() {
+            let spp = TOP_DOWN_SPP.to_string();
+            crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "top_down", "--spp", &spp]))?;
+        }
+        Ok(())
+    })?;
+    let methods = &config.methods;
+    let mut clouds = HashMap::new();
+    let mut record = |m: Method, r: anyhow::Result<(PathBuf, String)>| {
+        clouds.insert(m, r.map_err(|e| format!("{e:#}")));
+    };
+    if methods.contains(&Method::Truth) {
+        let r = job
+            .stage("truth", &scene_key, |dir| {
+                // An independent sample from the reference's, so its figures measure sampling, not identity.
+                let cloud = truth::truth_cloud(&scene, scene.seed ^ TRUTH_SAMPLE_SEED, TRUTH_DESK_MARGIN_M);
+                write_ply(&dir.join("cloud.ply"), &cloud, PlyEncoding::BinaryLittleEndian)?;
+                Ok(())
+            })
+            .map(|k| (job.dir.join("truth/cloud.ply"), k));
+        record(Method::Truth, r);
+    }
+    if methods.contains(&Method::Sensor) {
+        let r = job
+            .stage("sensor", &scene_key, |dir| {
+                let raw = dir.join("raw");
+                crate::run_cli(&args(&["sensor", "--scene", &sj, "--out", &path_arg(&raw)?, "--rig", "top_down", "--no-eval"]))?;
+                let mut cloud = PointCloud::default();
+                let cloud_dir = raw.join("top_down/structured_light/cloud");
+                let mut files: Vec<PathBuf> = std::fs::read_dir(&cloud_dir)
+                    .with_context(|| format!("reading {}", cloud_dir.display()))?
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|x| x == "ply"))
+                    .collect();
+                files.sort();
+                for f in files {
+                    cloud.extend(&read_ply(&f)?);
+                }
+                write_ply(&dir.join("cloud.ply"), &cloud, PlyEncoding::BinaryLittleEndian)?;
+                Ok(())
+            })
+            .map(|k| (job.dir.join("sensor/cloud.ply"), k));
+        record(Method::Sensor, r);
+    }
+    let transforms = path_arg(&job.dir.join("render/panoramic/transforms.json"))?;
+    let mut nerf_views = None;
+    let mut sigma_sweep = Vec::new();
+    if methods.contains(&Method::Nerf) || methods.contains(&Method::NerfPrior) {
+        let n = &config.nerf;
+        let glass: Vec<String> = scene.objects.iter().filter(|o| o.is_transparent()).map(|o| o.id.to_string()).collect();
+        let mut train = args(&[
+            "nerf",
+            "train",
+            "--data",
+            &transforms,
+            "--out",
+            "{dir}/train",
+            "--budget-s",
+            &n.budget_s.to_string(),
+            "--holdout-every",
+            &n.holdout_every.to_string(),
+            "--seed",
+            &scene.seed.to_string(),
+        ]);
+        if !glass.is_empty() {
+            train.extend(args(&["--glass-ids", &glass.join(",")]));
+        }
+        let cloud = args(&[
+            "nerf",
+            "cloud",
+            "--model",
+            "{dir}/train/model.ggnerf",
+            "--sigma",
+            &n.sigma.to_string(),
+            "--resolution",
+            &n.resolution.to_string(),
+            "--visible",
+            "--out",
+            "{dir}/cloud.ply",
+        ]);
+        let r = job
+            .stage("nerf", &format!("{render_key}|{}|{}", train.join(" "), cloud.join(" ")), |dir| {
+                let d = path_arg(dir)?;
+                for a in [&train, &cloud] {
+                    crate::run_cli(&a.iter().map(|x| x.replace("{dir}", &d)).collect::<Vec<_>>())?;
+                }
+                Ok(())
+            })
+            .map(|k| (job.dir.join("nerf/cloud.ply"), k));
+        if let Ok((_, key)) = &r {
+            nerf_views = read_nerf_views(&job.dir.join("nerf/train/train.json")).ok();
+            if !n.sigma_sweep.is_empty() {
+                match sweep(job, key, &scene) {
+                    Ok(s) => sigma_sweep = s,
+                    Err(e) => eprintln!("[{}] σ sweep: {e:#}", job.label),
+                }
+            }
+        }
+        if methods.contains(&Method::NerfPrior) {
+            record(Method::NerfPrior, r.as_ref().map(|x| x.clone()).map_err(|e| anyhow::anyhow!("{e:#}")));
+        }
+        record(Method::Nerf, r);
+    }
+    if methods.contains(&Method::Colmap) {
+        let a = args(&[
+            "colmap",
+            "--data",
+            &transforms,
+            "--out",
+            "{dir}/run",
+            "--max-features",
+            &config.colmap.max_features.to_string(),
+        ]);
+        let r = job
+            .stage("colmap", &format!("{render_key}|{}", a.join(" ")), |dir| {
+                let d = path_arg(dir)?;
+                crate::run_cli(&a.iter().map(|x| x.replace("{dir}", &d)).collect::<Vec<_>>())?;
+                std::fs::copy(dir.join("run/points.ply"), dir.join("cloud.ply")).context("copying COLMAP's points.ply")?;
+                Ok(())
+            })
+            .map(|k| (job.dir.join("colmap/cloud.ply"), k));
+        record(Method::Colmap, r);
+    }
+    Ok(Shared { scene, scene_json, scene_key, clouds, nerf_views, sigma_sweep })
+}
+
+fn args(a: &[&str]) -> Vec<String> {
+    a.iter().map(|s| s.to_string()).collect()
+}
+
+fn read_nerf_views(train_json: &Path) -> anyhow::Result<NerfViews> {
+    let text = std::fs::read_to_string(train_json).with_context(|| format!("reading {}", train_json.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", train_json.display()))?;
+    let held = v["held_out"].as_array().cloned().unwrap_or_default();
+    let mean_of = |f: &dyn Fn(&serde_json::Value) -> Option<f64>| {
+        let xs: Vec<f64> = held.iter().filter_map(f).collect();
+        (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+    };
+    Ok(NerfViews {
+        views: held.len(),
+        psnr_db: v["mean_psnr"].as_f64(),
+        ssim: v["mean_ssim"].as_f64(),
+        depth_mae_glass_mm: mean_of(&|m| m["depth_glass"]["mae"].as_f64().map(|x| 1e3 * x)),
+        depth_mae_opaque_mm: mean_of(&|m| m["depth_opaque"]["mae"].as_f64().map(|x| 1e3 * x)),
+        steps: v["steps"].as_u64().unwrap_or(0),
+        samples_per_s: v["samples_per_second"].as_f64().unwrap_or(0.0),
+    })
+}
+
+/// The true surfaces of the objects without their desk-contact band (scene order, world, m).
+fn reference_surfaces(scene: &ResolvedScene) -> Vec<Vec<Vec3>> {
+    truth::object_surfaces(scene, scene.seed)
+        .into_iter()
+        .map(|(points, _)| points.into_iter().filter(|p| p.z > DESK_BAND_M).collect())
+        .collect()
+}
+
+/// Object index (scene order) of each point, or None (desk band, background, floaters).
+fn attribute(points: &[Vec3], surfaces: &[Vec<Vec3>]) -> anyhow::Result<Vec<Option<usize>>> {
+    let mut labels = metrics::label_points(points, surfaces, ATTRIBUTION_M)?;
+    for (l, p) in labels.iter_mut().zip(points) {
+        if p.z <= DESK_BAND_M {
+            *l = None;
+        }
+    }
+    Ok(labels)
+}
+
+/// Density clouds at the sweep's thresholds and the glass objects' completeness at 5 mm.
+fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::Result<Vec<SigmaPoint>> {
+    let n = job.config.nerf.clone();
+    let model = path_arg(&job.dir.join("nerf/train/model.ggnerf"))?;
+    let sigmas: Vec<String> = n.sigma_sweep.iter().map(|s| s.to_string()).collect();
+    job.stage("nerf_sweep", &format!("{nerf_key}|{}|{}", sigmas.join(","), n.resolution), |dir| {
+        for s in &sigmas {
+            let out = path_arg(&dir.join(format!("sigma_{s}.ply")))?;
+            crate::run_cli(&args(&[
+                "nerf",
+                "cloud",
+                "--model",
+                &model,
+                "--sigma",
+                s,
+                "--resolution",
+                &n.resolution.to_string(),
+                "--visible",
+                "--out",
+                &out,
+            ]))?;
+        }
+        Ok(())
+    })?;
+    let surfaces = reference_surfaces(scene);
+    let mut points = Vec::new();
+    for (s, name) in n.sigma_sweep.iter().zip(&sigmas) {
+        let cloud = read_ply(&job.dir.join(format!("nerf_sweep/sigma_{name}.ply")))?;
+        let labels = attribute(&cloud.points, &surfaces)?;
+        let mut per_kind: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for (i, o) in scene.objects.iter().enumerate() {
+            if !o.is_transparent() {
+                continue;
+            }
+            let mine: Vec<Vec3> = cloud.points.iter().zip(&labels).filter(|(_, l)| **l == Some(i)).map(|(p, _)| *p).collect();
+            let m = metrics::reconstruction(&mine, &surfaces[i])?;
+            per_kind.entry(o.shape.kind().to_string()).or_default().push(m.completeness[1]);
+        }
+        let completeness_5mm = per_kind.into_iter().map(|(k, v)| (k, v.iter().sum::<f64>() / v.len() as f64)).collect();
+        points.push(SigmaPoint { sigma: *s, points: cloud.len(), completeness_5mm });
+    }
+    Ok(points)
+}
+
+/// What the `match` stage writes beside the renamed segmentation.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct MatchFile {
+    /// Per object (scene order): the matched segment, its pose error, whether it was completed.
+    objects: Vec<(Option<SegmentMatch>, Option<PoseError>, bool)>,
+    /// Segments matched to no object.
+    spurious: usize,
+}
+
+fn run_method(
+    job: &mut SceneJob,
+    shared: &Shared,
+    m: Method,
+    stage_s: &mut BTreeMap<String, f64>,
+) -> anyhow::Result<MethodResult> {
+    let (cloud_path, cloud_key) = match shared.clouds.get(&m) {
+        Some(Ok(c)) => c.clone(),
+        Some(Err(e)) => bail!("{e}"),
+        None => bail!("no cloud stage ran for method `{}`", m.name()),
+    };
+    let config = job.config;
+    // `nerf+prior` preprocesses and segments the NeRF cloud as `nerf` does (the same stage folders).
+    let owner = method_dir(if m == Method::NerfPrior { Method::Nerf } else { m });
+    let voxel = config.cloud.voxel_m;
+    let cloud_name = format!("methods/{owner}/cloud");
+    let raw_cloud = cloud_path.clone();
+    let cloud_key = job.stage(&cloud_name, &format!("{cloud_key}|{voxel}"), |dir| {
+        let raw = read_ply(&raw_cloud)?;
+        let cloud = if voxel > 0.0 { raw.voxel_down_sample(voxel)?.0 } else { raw };
+        write_ply(&dir.join("cloud.ply"), &cloud, PlyEncoding::BinaryLittleEndian)?;
+        Ok(())
+    })?;
+    let cloud_path = job.dir.join(&cloud_name).join("cloud.ply");
+    let seg_name = format!("methods/{owner}/segment");
+    let cp = path_arg(&cloud_path)?;
+    let seg_key =
+        job.command(&seg_name, &cloud_key, &args(&["segment", "--cloud", &cp, "--out", "{dir}", "--seed", &job_seed(shared)]))?;
+    let seg_dir = job.dir.join(&seg_name);
+    let base = format!("methods/{}", method_dir(m));
+    let (grasp_cloud, completed_key, completed) = if m == Method::NerfPrior {
+        let prior = path_arg(&config.prior.path)?;
+        let name = format!("{base}/complete");
+        let prior_bytes =
+            std::fs::read(&config.prior.path).with_context(|| format!("reading {}", config.prior.path.display()))?;
+        let key = job.command(
+            &name,
+            &format!("{seg_key}|{}", cache::key_of_bytes(&prior_bytes)),
+            &args(&[
+                "complete",
+                "--segments",
+                &path_arg(&seg_dir)?,
+                "--prior",
+                &prior,
+                "--out",
+                "{dir}",
+                "--cloud",
+                &cp,
+                "--classes",
+                &config.prior.classes.join(","),
+            ]),
+        )?;
+        let dir = job.dir.join(&name);
+        (dir.join("scene.ply"), key, completed_objects(&dir)?)
+    } else {
+        (cloud_path.clone(), seg_key.clone(), HashMap::new())
+    };
+    let time = |job: &SceneJob, name: &str, stage_s: &mut BTreeMap<String, f64>| {
+        if let Some(s) = job.stage_s.get(name) {
+            stage_s.insert(name.rsplit('/').next().unwrap_or(name).to_string(), *s);
+        }
+    };
+    time(job, &cloud_name, stage_s);
+    time(job, &seg_name, stage_s);
+    time(job, &format!("{base}/complete"), stage_s);
+
+    let scene = &shared.scene;
+    let surfaces = reference_surfaces(scene);
+    let match_name = format!("{base}/match");
+    let match_key = job.stage(&match_name, &format!("{completed_key}|{}", shared.scene_key), |dir| {
+        let segmented = read_ply(&cloud_path)?;
+        let file = match_segments(scene, &segmented, &surfaces, &seg_dir, &completed, dir)?;
+        scenes::mesh::write_atomic(&dir.join("match.json"), serde_json::to_string_pretty(&file)?.as_bytes())?;
+        Ok(())
+    })?;
+    time(job, &match_name, stage_s);
+    let match_dir = job.dir.join(&match_name);
+    let matched: MatchFile = read_json(&match_dir.join("match.json"))?;
+    let any_matched = matched.objects.iter().any(|(s, _, _)| s.is_some());
+
+    let gc = path_arg(&grasp_cloud)?;
+    let grasp_name = format!("{base}/grasp");
+    let twin_name = format!("{base}/twin");
+    let mut grasp_eval = None;
+    let mut outcomes = Vec::new();
+    if any_matched {
+        let mut a = args(&[
+            "grasp",
+            "--cloud",
+            &gc,
+            "--segments",
+            &path_arg(&match_dir)?,
+            "--truth",
+            &path_arg(&shared.scene_json)?,
+            "--out",
+            "{dir}",
+        ]);
+        if let Some(s) = config.grasp.seeds_per_object {
+            a.extend(args(&["--seeds-per-object", &s.to_string()]));
+        }
+        let grasp_key = job.command(&grasp_name, &match_key, &a)?;
+        time(job, &grasp_name, stage_s);
+        let grasp_dir = job.dir.join(&grasp_name);
+        let eval_json: serde_json::Value = read_json(&grasp_dir.join("grasp_eval.json"))?;
+        let eval: GraspEval = serde_json::from_value(eval_json["evaluation"].clone())
+            .context("grasp_eval.json: no `evaluation` of the known layout")?;
+        grasp_eval = Some(eval);
+        let top_k = config.grasp.top_k;
+        let mode = config.twin.mode.clone();
+        let max_z = config.twin.approach_max_z;
+        let sj = path_arg(&shared.scene_json)?;
+        job.stage(&twin_name, &format!("{grasp_key}|{top_k}|{mode}|{max_z}"), |dir| {
+            let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
+            let base = (mode == "arm").then(|| twin::ArmPlacement::default().position);
+            let chosen = executable_top_k(all, top_k, max_z, base);
+            if chosen.is_empty() {
+                return Ok(());
+            }
+            let npy = dir.join("grasps.npy");
+            twin::grasp::write_grasps_npy(&npy, &chosen)?;
+            let out = path_arg(&dir.join("outcomes.json"))?;
+            crate::run_cli(&args(&["twin", "run", "--scene", &sj, "--grasps", &path_arg(&npy)?, "--mode", &mode, "--out", &out]))
+        })?;
+        time(job, &twin_name, stage_s);
+        let outcomes_path = job.dir.join(&twin_name).join("outcomes.json");
+        if outcomes_path.is_file() {
+            let v: serde_json::Value = read_json(&outcomes_path)?;
+            outcomes = serde_json::from_value(v["trials"].clone()).context("outcomes.json: no `trials` of the known layout")?;
+        }
+    }
+    let grasp_points = read_ply(&grasp_cloud)?;
+    evaluate_method(m, scene, &surfaces, &grasp_points, &matched, grasp_eval.as_ref(), &outcomes, config.grasp.top_k)
+}
+
+fn job_seed(shared: &Shared) -> String {
+    shared.scene.seed.to_string()
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Segment id → completed object PLY, from a `complete` folder's completion.json.
+fn completed_objects(dir: &Path) -> anyhow::Result<HashMap<u64, PathBuf>> {
+    let v: serde_json::Value = read_json(&dir.join("completion.json"))?;
+    let mut out = HashMap::new();
+    for o in v["objects"].as_array().into_iter().flatten() {
+        if let (Some(id), Some(ply)) = (o["segment"].as_u64(), o["ply"].as_str()) {
+            out.insert(id, dir.join(ply));
+        }
+    }
+    Ok(out)
+}
+
+/// The `k` grasps of each object the twin executes (objects in id order): those whose approach
+/// has a world z component of at most `approach_max_z`, by predicted score, ties (the scores
+/// saturate at 1) going to the approach a desk-mounted arm reaches most easily: the larger
+/// `−approach.z + approach · (grasp − base)/|grasp − base|`, i.e. from above and from the side
+/// facing away from the arm's base at `base` (world, m; None: floating gripper, only from
+/// above). Uses only the prediction and the robot's own placement, never the truth.
+fn executable_top_k(mut grasps: Vec<twin::Grasp>, k: usize, approach_max_z: f64, base: Option<glam::DVec3>) -> Vec<twin::Grasp> {
+    grasps.retain(|g| g.rotation.x_axis.z <= approach_max_z);
+    let reach = |g: &twin::Grasp| {
+        -g.rotation.x_axis.z + base.map_or(0.0, |b| g.rotation.x_axis.dot((g.translation - b).normalize_or_zero()))
+    };
+    grasps.sort_by(|a, b| a.object_id.cmp(&b.object_id).then(b.score.total_cmp(&a.score)).then(reach(b).total_cmp(&reach(a))));
+    let mut out: Vec<twin::Grasp> = Vec::new();
+    for g in grasps {
+        if out.iter().filter(|x| x.object_id == g.object_id).count() < k {
+            out.push(g);
+        }
+    }
+    out
+}
+
+fn key_of_point(p: Vec3) -> [u32; 3] {
+    p.to_array().map(f32::to_bits)
+}
+
+/// Matches the segments of `seg_dir` (subsets of `segmented`) to the true objects by IoU with
+/// the truth's attribution of the cloud points, writes the matched ones into `out` as a
+/// segmentation folder whose ids are the objects' instance ids (completed objects' surfaces in
+/// place of their partial segments), and measures their pose errors.
+fn match_segments(
+    scene: &ResolvedScene,
+    segmented: &PointCloud,
+    surfaces: &[Vec<Vec3>],
+    seg_dir: &Path,
+    completed: &HashMap<u64, PathBuf>,
+    out: &Path,
+) -> anyhow::Result<MatchFile> {
+    let seg: serde_json::Value = read_json(&seg_dir.join("segmentation.json"))?;
+    let labels = attribute(&segmented.points, surfaces)?;
+    let truth_sets: Vec<Vec<usize>> = (0..scene.objects.len())
+        .map(|i| labels.iter().enumerate().filter(|(_, l)| **l == Some(i)).map(|(j, _)| j).collect())
+        .collect();
+    let index: HashMap<[u32; 3], usize> = segmented.points.iter().enumerate().map(|(i, p)| (key_of_point(*p), i)).collect();
+    let mut segments = Vec::new();
+    for s in seg["segments"].as_array().into_iter().flatten() {
+        let id = s["id"].as_u64().context("segmentation.json: a segment without an id")?;
+        let ply = seg_dir.join(s["ply"].as_str().context("segmentation.json: a segment without a ply")?);
+        let cloud = read_ply(&ply)?;
+        let indices: Vec<usize> = cloud.points.iter().filter_map(|p| index.get(&key_of_point(*p)).copied()).collect();
+        segments.push((id, ply, indices));
+    }
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (si, (_, _, idx)) in segments.iter().enumerate() {
+        for (oi, t) in truth_sets.iter().enumerate() {
+            let iou = metrics::iou(idx, t);
+            if iou >= MATCH_IOU {
+                pairs.push((iou, si, oi));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut object_of_segment = vec![None; segments.len()];
+    let mut segment_of_object = vec![None; scene.objects.len()];
+    for (iou, si, oi) in pairs {
+        if object_of_segment[si].is_none() && segment_of_object[oi].is_none() {
+            object_of_segment[si] = Some(oi);
+            segment_of_object[oi] = Some((si, iou));
+        }
+    }
+    let poses = seg["poses"].as_array().cloned().unwrap_or_default();
+    let mut objects = Vec::new();
+    let mut listed = Vec::new();
+    for (oi, o) in scene.objects.iter().enumerate() {
+        let Some((si, iou)) = segment_of_object[oi] else {
+            objects.push((None, None, false));
+            continue;
+        };
+        let (sid, ply, idx) = &segments[si];
+        let done = completed.get(sid);
+        let name = format!("objects/object_{:02}.ply", o.id);
+        std::fs::create_dir_all(out.join("objects"))?;
+        std::fs::copy(done.unwrap_or(ply), out.join(&name)).with_context(|| format!("copying {}", ply.display()))?;
+        listed.push(serde_json::json!({ "id": o.id, "ply": name, "segment": sid, "completed": done.is_some() }));
+        let pose =
+            poses.iter().find(|p| p["segment"].as_u64() == Some(*sid) && p.get("error").is_none()).map(|p| pose_error(o, p));
+        objects.push((Some(SegmentMatch { segment_id: *sid, points: idx.len(), iou }), pose, done.is_some()));
+    }
+    let spurious = object_of_segment.iter().filter(|o| o.is_none()).count();
+    let doc = serde_json::json!({
+        "format_version": 1,
+        "note": "segments of the method renamed to the instance ids of the true objects they match (bench `match` stage); unmatched segments are left out",
+        "source": seg_dir.display().to_string(),
+        "segments": listed,
+    });
+    scenes::mesh::write_atomic(&out.join("segmentation.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    Ok(MatchFile { objects, spurious })
+}
+
+/// The pose error of an estimated pose (a `segmentation.json` pose entry) against the object.
+fn pose_error(o: &scenes::SceneObject, p: &serde_json::Value) -> PoseError {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let t = o.world_from_object.translation;
+    let pos = &p["position"];
+    let (dx, dy) = (f(&pos[0]) - t.x as f64, f(&pos[1]) - t.y as f64);
+    let class = p["class"]["class"].as_str().unwrap_or("unknown").to_string();
+    let yaw_error_deg = (o.shape.kind() == "mug").then(|| p["yaw"].as_f64()).flatten().map(|yaw| {
+        let x = o.world_from_object.rotation * Vec3::X;
+        let truth = x.y.atan2(x.x);
+        metrics::angle_error(yaw as f32, truth, std::f32::consts::TAU).to_degrees() as f64
+    });
+    PoseError {
+        class,
+        centre_error_mm: 1e3 * (dx * dx + dy * dy).sqrt(),
+        height_error_mm: 1e3 * (f(&p["height"]) - o.shape.height() as f64),
+        yaw_error_deg,
+    }
+}
+
+/// Joins one method's outputs with the truth: per object reconstruction (the points of the cloud
+/// the grasp stage saw, attributed to their nearest true surface), segmentation and pose (from
+/// the match stage), grasp figures (from `grasp --truth`) and the twin's outcomes.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_method(
+    method: Method,
+    scene: &ResolvedScene,
+    surfaces: &[Vec<Vec3>],
+    cloud: &PointCloud,
+    matched: &MatchFile,
+    grasp_eval: Option<&GraspEval>,
+    outcomes: &[twin::TrialResult],
+    top_k: usize,
+) -> anyhow::Result<MethodResult> {
+    let labels = attribute(&cloud.points, surfaces)?;
+    let mut objects = Vec::new();
+    for (i, o) in scene.objects.iter().enumerate() {
+        let mine: Vec<Vec3> = cloud.points.iter().zip(&labels).filter(|(_, l)| **l == Some(i)).map(|(p, _)| *p).collect();
+        let reconstruction = Some(metrics::reconstruction(&mine, &surfaces[i])?);
+        let (segment, pose, completed) = matched.objects.get(i).cloned().unwrap_or((None, None, false));
+        let grasps = grasp_eval
+            .and_then(|e| e.objects.iter().find(|g| g.object_id == o.id as u32))
+            .filter(|g| g.table.count > 0)
+            .map(|g| GraspFigures { table: g.table, ap: g.ap.ap, truth_collision: g.collision, truth_empty: g.empty });
+        let mut execution = Execution { attempts: top_k, ..Default::default() };
+        let trials: Vec<&twin::TrialResult> = outcomes.iter().filter(|t| t.object_id == o.id).collect();
+        for t in &trials {
+            match t.outcome {
+                twin::Outcome::Success => execution.success += 1,
+                twin::Outcome::Unreachable => execution.unreachable += 1,
+                twin::Outcome::Collision => execution.collision += 1,
+                twin::Outcome::Empty => execution.empty += 1,
+                twin::Outcome::Slipped => execution.slipped += 1,
+            }
+        }
+        execution.no_grasp = top_k.saturating_sub(trials.len());
+        objects.push(ObjectResult {
+            object_id: o.id,
+            kind: o.shape.kind().to_string(),
+            reconstruction,
+            segment,
+            pose,
+            completed,
+            grasps,
+            execution,
+        });
+    }
+    Ok(MethodResult {
+        method,
+        error: None,
+        cloud_points: cloud.len(),
+        spurious_segments: matched.spurious,
+        scene_ap: grasp_eval.map(|e| e.scene_ap.ap),
+        stage_s: BTreeMap::new(),
+        objects,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DMat3, DVec3};
+
+    /// A grasp approaching along `approach` (world) at the origin.
+    fn grasp(object_id: i64, score: f64, approach: DVec3) -> twin::Grasp {
+        let x = approach.normalize();
+        let y = x.any_orthonormal_vector();
+        twin::Grasp {
+            score,
+            width: 0.05,
+            height: 0.02,
+            depth: 0.02,
+            rotation: DMat3::from_cols(x, y, x.cross(y)),
+            translation: DVec3::ZERO,
+            object_id,
+        }
+    }
+
+    #[test]
+    fn the_executed_grasps_are_the_best_of_each_object_from_above_reachable_first() {
+        let down = -DVec3::Z;
+        let g = vec![
+            grasp(2, 0.1, down),
+            grasp(1, 0.5, down),
+            grasp(2, 0.9, down),
+            grasp(1, 0.7, down),
+            grasp(2, 0.4, down),
+            grasp(1, 0.2, down),
+        ];
+        let k = executable_top_k(g, 2, 0.0, None);
+        let got: Vec<(i64, f64)> = k.iter().map(|g| (g.object_id, g.score)).collect();
+        assert_eq!(got, vec![(1, 0.7), (1, 0.5), (2, 0.9), (2, 0.4)]);
+        // From below is never executed; of equal scores, from above goes first, then the side
+        // facing away from the base (at -x).
+        let g = vec![grasp(1, 1.0, DVec3::Z), grasp(1, 1.0, -DVec3::X), grasp(1, 1.0, DVec3::X), grasp(1, 1.0, -DVec3::Z)];
+        let k = executable_top_k(g, 4, 0.0, Some(DVec3::new(-0.3, 0.0, 0.0)));
+        assert_eq!(k.len(), 3);
+        assert!(k[0].rotation.x_axis.z < -0.99);
+        assert!(k[1].rotation.x_axis.x > 0.99 && k[2].rotation.x_axis.x < -0.99);
+    }
+
+    #[test]
+    fn a_mug_pose_error_measures_centre_height_and_handle_direction() {
+        let spec = scenes::SceneSpec::load("default").unwrap();
+        let scene = spec.resolve().unwrap();
+        let mug = scene.objects.iter().find(|o| o.shape.kind() == "mug").unwrap();
+        let t = mug.world_from_object.translation;
+        let x = mug.world_from_object.rotation * Vec3::X;
+        let yaw = x.y.atan2(x.x) + 0.1;
+        let p = serde_json::json!({
+            "position": [t.x + 0.003, t.y - 0.004, 0.0],
+            "height": mug.shape.height() + 0.002,
+            "yaw": yaw.rem_euclid(std::f32::consts::TAU),
+            "class": { "class": "key_region" },
+        });
+        let e = pose_error(mug, &p);
+        assert!((e.centre_error_mm - 5.0).abs() < 1e-3, "{e:?}");
+        assert!((e.height_error_mm - 2.0).abs() < 1e-3, "{e:?}");
+        assert!((e.yaw_error_deg.unwrap() - 0.1f64.to_degrees()).abs() < 1e-3, "{e:?}");
+        assert_eq!(e.class, "key_region");
+    }
+}

@@ -1,0 +1,395 @@
+//! The benchmark report: `report.md` (images beside it) and a self-contained `report.html`
+//! (images inlined), both rendered from one list of blocks built from a [`Results`], plus the
+//! plain-text tables `bench run` prints.
+use crate::config::Method;
+use crate::results::{KindSummary, PAPER_TABLE1, PAPER_TABLE2, Results};
+use anyhow::Context;
+use base64::Engine;
+use std::path::{Path, PathBuf};
+
+/// One piece of the report.
+enum Block {
+    Heading(u8, String),
+    Para(String),
+    Table {
+        head: Vec<String>,
+        rows: Vec<Vec<String>>,
+    },
+    /// Images (caption, path relative to the report folder).
+    Images(Vec<(String, PathBuf)>),
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or("–".into(), |x| format!("{:.1} %", 100.0 * x))
+}
+fn num(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".into(), |x| format!("{x:.digits$}"))
+}
+
+fn rows_of<'a>(r: &'a Results, method: Method) -> impl Iterator<Item = &'a KindSummary> {
+    r.summary.rows.iter().filter(move |x| x.method == method)
+}
+
+fn method_blurb(m: Method) -> &'static str {
+    match m {
+        Method::Truth => "a dense sample of the true meshes and the desk around them: the ceiling",
+        Method::Sensor => "the simulated structured-light camera (top-down, Gray code + phase shift), no completion",
+        Method::Nerf => "the CPU instant-ngp NeRF's density cloud (σ threshold), no completion",
+        Method::NerfPrior => "the paper's method: the NeRF cloud with the mugs completed by the DeepSDF-style prior",
+        Method::Colmap => "COLMAP 3.8 on the same RGB views with the known poses (CPU: features, matching, triangulation)",
+    }
+}
+
+fn blocks(r: &Results) -> Vec<Block> {
+    let mut b = Vec::new();
+    b.push(Block::Heading(1, format!("glassgrasp benchmark: {}", r.config.name)));
+    b.push(Block::Para(format!(
+        "glassgrasp {} · schema {} · config hash `{}` · shards {} · {} scene(s), {} failed · {} method run(s) failed · {} threads · wall time {:.1} min · peak memory {:.0} MB",
+        r.glassgrasp_version,
+        r.schema_version,
+        r.config_hash,
+        r.shards.join(", "),
+        r.summary.scenes,
+        r.summary.failed_scenes,
+        r.summary.failed_methods,
+        r.threads,
+        r.wall_s / 60.0,
+        r.peak_memory_mb
+    )));
+    let mut methods = String::from(
+        "Methods, each followed by the same segmentation, pose, grasp prediction and execution in the MuJoCo twin (UR3e + Robotiq 2F-85, ",
+    );
+    methods += &format!("{} mode, top {} grasps per object): ", r.config.twin.mode, r.config.grasp.top_k);
+    methods += &r.config.methods.iter().map(|m| format!("**{}**: {}", m.name(), method_blurb(*m))).collect::<Vec<_>>().join("; ");
+    methods += ". Ground truth joins the predictions only in the scoring.";
+    b.push(Block::Para(methods));
+
+    b.push(Block::Heading(2, "Table I: predicted grasp quality".into()));
+    b.push(Block::Para("Mean over objects of the best, top-5 mean and top-10 mean predicted score (1.1 − μ_min of the force-closure test); an object without grasps scores 0. AP: GraspNet-style average precision of the grasps against the true meshes. Paper (real mugs, incomplete → completed): max 0.7259 → 0.9327, top-5 mean 0.4799 → 0.8132, top-10 mean 0.4273 → 0.7485.".into()));
+    let mut rows = Vec::new();
+    for &m in &r.config.methods {
+        for k in rows_of(r, m) {
+            rows.push(vec![
+                m.name().into(),
+                k.kind.clone(),
+                k.objects.to_string(),
+                num(k.score_max, 4),
+                num(k.score_top5_mean, 4),
+                num(k.score_top10_mean, 4),
+                num(k.ap, 3),
+            ]);
+        }
+    }
+    let paper = |i: usize| format!("{:.4} → {:.4}", PAPER_TABLE1[i].1, PAPER_TABLE1[i].2);
+    rows.push(vec!["paper".into(), "mug (incomplete → completed)".into(), "–".into(), paper(0), paper(1), paper(2), "–".into()]);
+    b.push(Block::Table {
+        head: ["method", "kind", "objects", "max", "top-5 mean", "top-10 mean", "AP"].map(String::from).to_vec(),
+        rows,
+    });
+
+    b.push(Block::Heading(2, "Table II: grasp execution in the twin".into()));
+    b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
+    let mut rows = Vec::new();
+    for &m in &r.config.methods {
+        for k in rows_of(r, m) {
+            let e = &k.execution;
+            let paper = PAPER_TABLE2
+                .iter()
+                .find(|(kind, pm, _)| *kind == k.kind && *pm == m.name())
+                .map(|(_, _, v)| pct(Some(*v)))
+                .unwrap_or("–".into());
+            rows.push(vec![
+                m.name().into(),
+                k.kind.clone(),
+                e.attempts.to_string(),
+                pct(k.success_rate),
+                e.unreachable.to_string(),
+                e.collision.to_string(),
+                e.empty.to_string(),
+                e.slipped.to_string(),
+                e.no_grasp.to_string(),
+                paper,
+            ]);
+        }
+    }
+    b.push(Block::Table {
+        head: ["method", "kind", "attempts", "success", "unreachable", "collision", "empty", "slipped", "no grasp", "paper"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    });
+    b.push(Block::Images(vec![("Twin success per object kind and method".into(), PathBuf::from("figures/success.svg"))]));
+
+    b.push(Block::Heading(2, "Reconstruction".into()));
+    b.push(Block::Para(format!(
+        "Per object, the points of the cloud the grasp stage saw whose nearest true surface is that object's (within {:.0} mm, above the {:.0} mm desk band), against a dense sample of its true surface without the desk-contact faces; means over objects.",
+        1e3 * crate::driver::ATTRIBUTION_M,
+        1e3 * crate::driver::DESK_BAND_M
+    )));
+    let mut rows = Vec::new();
+    for &m in &r.config.methods {
+        for k in rows_of(r, m) {
+            let g = |v: &Vec<f64>, i: usize| pct(v.get(i).copied());
+            rows.push(vec![
+                m.name().into(),
+                k.kind.clone(),
+                num(k.chamfer_mm, 2),
+                g(&k.accuracy, 0),
+                g(&k.accuracy, 1),
+                g(&k.completeness, 0),
+                g(&k.completeness, 1),
+                g(&k.fscore, 0),
+                g(&k.fscore, 1),
+            ]);
+        }
+    }
+    b.push(Block::Table {
+        head: ["method", "kind", "Chamfer (mm)", "acc@2mm", "acc@5mm", "comp@2mm", "comp@5mm", "F@2mm", "F@5mm"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    });
+    if r.scenes.iter().any(|s| !s.sigma_sweep.is_empty()) {
+        b.push(Block::Images(vec![(
+            "NeRF glass completeness at 5 mm vs the density threshold σ".into(),
+            PathBuf::from("figures/sigma.svg"),
+        )]));
+    }
+
+    b.push(Block::Heading(2, "Segmentation and pose".into()));
+    let mut rows = Vec::new();
+    for &m in &r.config.methods {
+        for k in rows_of(r, m) {
+            rows.push(vec![
+                m.name().into(),
+                k.kind.clone(),
+                pct(Some(k.segmented)),
+                num(k.iou, 3),
+                num(k.centre_error_mm, 1),
+                num(k.height_error_mm, 1),
+                num(k.yaw_error_deg, 1),
+            ]);
+        }
+    }
+    b.push(Block::Table {
+        head: ["method", "kind", "segmented", "IoU", "centre error (mm)", "|height error| (mm)", "mug yaw error (°)"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    });
+
+    if r.scenes.iter().any(|s| s.nerf_views.is_some()) {
+        b.push(Block::Heading(2, "NeRF held-out views".into()));
+        let rows = r
+            .scenes
+            .iter()
+            .filter_map(|s| s.nerf_views.as_ref().map(|v| (s, v)))
+            .map(|(s, v)| {
+                vec![
+                    s.key.clone(),
+                    v.views.to_string(),
+                    num(v.psnr_db, 2),
+                    num(v.ssim, 3),
+                    num(v.depth_mae_glass_mm, 1),
+                    num(v.depth_mae_opaque_mm, 1),
+                    v.steps.to_string(),
+                    format!("{:.0} k", v.samples_per_s / 1e3),
+                ]
+            })
+            .collect();
+        b.push(Block::Table {
+            head: ["scene", "views", "PSNR (dB)", "SSIM", "depth MAE glass (mm)", "depth MAE opaque (mm)", "steps", "samples/s"]
+                .map(String::from)
+                .to_vec(),
+            rows,
+        });
+    }
+
+    b.push(Block::Heading(2, "Time per stage".into()));
+    let rows = r.summary.stage_s.iter().map(|(k, v)| vec![k.clone(), format!("{v:.1}")]).collect();
+    b.push(Block::Table { head: vec!["stage".into(), "wall time, all scenes (s)".into()], rows });
+
+    let failures: Vec<String> = r
+        .scenes
+        .iter()
+        .flat_map(|s| {
+            s.error.iter().map(move |e| format!("{}: {e}", s.key)).chain(
+                s.methods.iter().filter_map(move |m| m.error.as_ref().map(|e| format!("{} / {}: {e}", s.key, m.method.name()))),
+            )
+        })
+        .collect();
+    if !failures.is_empty() {
+        b.push(Block::Heading(2, "Failures".into()));
+        for f in failures {
+            b.push(Block::Para(format!("`{}`", f.replace('`', "'"))));
+        }
+    }
+
+    b.push(Block::Heading(2, "Scenes".into()));
+    for s in &r.scenes {
+        b.push(Block::Heading(3, s.key.clone()));
+        let objs: Vec<String> = s
+            .objects
+            .iter()
+            .map(|o| format!("{} {} ({}{})", o.id, o.name, o.kind, if o.transparent { ", glass" } else { "" }))
+            .collect();
+        b.push(Block::Para(format!("Objects: {}.", objs.join(", "))));
+        let fig = |name: &str| PathBuf::from("scenes").join(&s.key).join("figures").join(name);
+        let mut images = vec![("Render (first panoramic view)".to_string(), fig("render.png"))];
+        images.push(("Top-down depth: truth | structured-light sensor (black: no return)".into(), fig("depth_sensor.png")));
+        images.push(("Held-out view depth: truth | NeRF expected depth".into(), fig("depth_nerf.png")));
+        b.push(Block::Images(images));
+        let mut clouds = Vec::new();
+        let mut grasps = Vec::new();
+        for m in &s.methods {
+            let md = crate::driver::method_dir(m.method);
+            clouds.push((format!("{} cloud (colour: height 0–15 cm)", m.method.name()), fig(&format!("cloud_{md}.png"))));
+            grasps.push((
+                format!("{} grasps (green success, yellow slipped, red other failure)", m.method.name()),
+                fig(&format!("grasps_{md}.png")),
+            ));
+        }
+        b.push(Block::Images(clouds));
+        b.push(Block::Images(grasps));
+    }
+    b
+}
+
+fn markdown(blocks: &[Block], dir: &Path) -> String {
+    let mut s = String::new();
+    for b in blocks {
+        match b {
+            Block::Heading(level, t) => s += &format!("{} {t}\n\n", "#".repeat(*level as usize)),
+            Block::Para(t) => s += &format!("{t}\n\n"),
+            Block::Table { head, rows } => {
+                s += &format!("| {} |\n|{}|\n", head.join(" | "), head.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
+                for r in rows {
+                    s += &format!("| {} |\n", r.join(" | "));
+                }
+                s += "\n";
+            }
+            Block::Images(list) => {
+                for (caption, path) in list.iter().filter(|(_, p)| dir.join(p).is_file()) {
+                    s += &format!("![{caption}]({})\n*{caption}*\n\n", path.display());
+                }
+            }
+        }
+    }
+    s
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// Markdown's `**bold**` and `` `code` `` in a paragraph, as HTML.
+fn inline(s: &str) -> String {
+    let mut out = String::new();
+    let (mut bold, mut code) = (false, false);
+    let e = html_escape(s);
+    let mut rest = e.as_str();
+    while !rest.is_empty() {
+        if let Some(r) = rest.strip_prefix("**") {
+            out += if bold { "</b>" } else { "<b>" };
+            bold = !bold;
+            rest = r;
+        } else if let Some(r) = rest.strip_prefix('`') {
+            out += if code { "</code>" } else { "<code>" };
+            code = !code;
+            rest = r;
+        } else {
+            let c = rest.chars().next().unwrap_or(' ');
+            out.push(c);
+            rest = &rest[c.len_utf8()..];
+        }
+    }
+    out
+}
+
+fn html(blocks: &[Block], dir: &Path, title: &str) -> anyhow::Result<String> {
+    let mut s = format!(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>{}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}td:first-child,td:nth-child(2),th{{text-align:left}}figure{{display:inline-block;margin:6px;vertical-align:top}}figcaption{{font-size:12px;max-width:420px}}img{{image-rendering:pixelated;max-width:640px}}code{{background:#f4f4f4}}</style></head><body>",
+        html_escape(title)
+    );
+    for b in blocks {
+        match b {
+            Block::Heading(level, t) => s += &format!("<h{level}>{}</h{level}>", html_escape(t)),
+            Block::Para(t) => s += &format!("<p>{}</p>", inline(t)),
+            Block::Table { head, rows } => {
+                s += "<table><tr>";
+                for h in head {
+                    s += &format!("<th>{}</th>", html_escape(h));
+                }
+                s += "</tr>";
+                for r in rows {
+                    s += "<tr>";
+                    for c in r {
+                        s += &format!("<td>{}</td>", html_escape(c));
+                    }
+                    s += "</tr>";
+                }
+                s += "</table>";
+            }
+            Block::Images(list) => {
+                for (caption, path) in list {
+                    let full = dir.join(path);
+                    let Ok(bytes) = std::fs::read(&full) else { continue };
+                    let body = if path.extension().is_some_and(|e| e == "svg") {
+                        String::from_utf8_lossy(&bytes).into_owned()
+                    } else {
+                        format!(
+                            "<img src=\"data:image/png;base64,{}\" alt=\"{}\">",
+                            base64::engine::general_purpose::STANDARD.encode(&bytes),
+                            html_escape(caption)
+                        )
+                    };
+                    s += &format!("<figure>{body}<figcaption>{}</figcaption></figure>", html_escape(caption));
+                }
+            }
+        }
+    }
+    s += "</body></html>\n";
+    Ok(s)
+}
+
+/// Writes `report.md`, `report.html` and the plots (`figures/*.svg`) into `dir`, the folder of
+/// the results file (scene figures are read from `dir/scenes/<key>/figures/`).
+pub fn write(dir: &Path, r: &Results) -> anyhow::Result<()> {
+    let figs = dir.join("figures");
+    std::fs::create_dir_all(&figs).with_context(|| format!("creating {}", figs.display()))?;
+    scenes::mesh::write_atomic(&figs.join("success.svg"), crate::figures::success_svg(r).as_bytes())?;
+    if let Some(svg) = crate::figures::sigma_svg(r) {
+        scenes::mesh::write_atomic(&figs.join("sigma.svg"), svg.as_bytes())?;
+    }
+    let b = blocks(r);
+    scenes::mesh::write_atomic(&dir.join("report.md"), markdown(&b, dir).as_bytes())?;
+    scenes::mesh::write_atomic(
+        &dir.join("report.html"),
+        html(&b, dir, &format!("glassgrasp benchmark: {}", r.config.name))?.as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// The main tables as aligned plain text, for the terminal.
+pub fn tables_text(r: &Results) -> String {
+    let mut s = format!(
+        "\n{:<11} {:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}\n",
+        "method", "kind", "success", "attempts", "F@5mm", "comp@5", "chamfer", "IoU", "max"
+    );
+    for row in &r.summary.rows {
+        s += &format!(
+            "{:<11} {:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}\n",
+            row.method.name(),
+            row.kind,
+            pct(row.success_rate),
+            row.execution.attempts,
+            pct(row.fscore.get(1).copied()),
+            pct(row.completeness.get(1).copied()),
+            num(row.chamfer_mm, 2),
+            num(row.iou, 3),
+            num(row.score_max, 3)
+        );
+    }
+    s += &format!("wall time {:.1} min, peak memory {:.0} MB\n", r.wall_s / 60.0, r.peak_memory_mb);
+    s
+}

@@ -1,0 +1,591 @@
+//! `results.json`: the benchmark's versioned results schema, its aggregation into the paper's
+//! tables, and the merge of shards. Every number carries its unit in its name (`_mm`, `_deg`,
+//! `_s`, `_mb`, `_m`) or is a share in [0, 1]; the file's `units` block says so too.
+use crate::config::{BenchConfig, Method};
+use crate::grasp_eval::TableStats;
+use crate::metrics::ReconstructionMetrics;
+use anyhow::{Context, bail};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Version of the schema below; bumped on any change a reader must know about.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The whole results file of a run (or of a merge of shards).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Results {
+    /// [`SCHEMA_VERSION`] of the writer.
+    pub schema_version: u32,
+    /// Version of the `glassgrasp` binary that wrote the file.
+    pub glassgrasp_version: String,
+    /// What the unit suffixes mean.
+    pub units: BTreeMap<String, String>,
+    /// The config, as run.
+    pub config: BenchConfig,
+    /// FNV-1a hash of the config: shards merge only with the same hash.
+    pub config_hash: String,
+    /// The shards this file holds, e.g. `["0/2", "1/2"]`; `["0/1"]` for a whole run.
+    pub shards: Vec<String>,
+    /// Worker threads of the run (the rayon pool).
+    pub threads: usize,
+    /// Wall time of the run (sum over merged shards), s.
+    pub wall_s: f64,
+    /// Peak resident memory of the run's process (maximum over merged shards), MB.
+    pub peak_memory_mb: f64,
+    /// One entry per scene, in config order.
+    pub scenes: Vec<SceneResult>,
+    /// The aggregate tables, recomputed from `scenes`.
+    pub summary: Summary,
+}
+
+/// A true object of a scene, as the benchmark reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrueObject {
+    /// Instance id (mask value, grasp `object_id`).
+    pub id: u16,
+    /// Name in the scene.
+    pub name: String,
+    /// Kind: a glass family (`cylindrical_cup`, `prismatic_cup`, `mug`, `wine_glass`) or `box` / `can`.
+    pub kind: String,
+    /// Transparent (a dielectric)?
+    pub transparent: bool,
+}
+
+/// One scene's results.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SceneResult {
+    /// `<preset>-<seed>`: the scene's folder under `scenes/` and its identity across shards.
+    pub key: String,
+    /// Preset name or spec path.
+    pub preset: String,
+    /// Seed.
+    pub seed: u64,
+    /// The true objects.
+    pub objects: Vec<TrueObject>,
+    /// Wall time of each shared stage (scene, render, nerf, …), s; cached stages report the time
+    /// they took when they ran.
+    pub stage_s: BTreeMap<String, f64>,
+    /// NeRF held-out view quality (None without a NeRF method or when training failed).
+    pub nerf_views: Option<NerfViews>,
+    /// Completeness of the glass objects vs the density threshold (the `nerf.sigma_sweep`).
+    pub sigma_sweep: Vec<SigmaPoint>,
+    /// Per method, in config order.
+    pub methods: Vec<MethodResult>,
+    /// A failure of a shared stage (scene, render): then `methods` is empty.
+    pub error: Option<String>,
+}
+
+/// Held-out view quality of the NeRF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NerfViews {
+    /// Held-out views scored.
+    pub views: usize,
+    /// Mean PSNR, dB.
+    pub psnr_db: Option<f64>,
+    /// Mean SSIM.
+    pub ssim: Option<f64>,
+    /// Mean absolute expected-depth error on glass pixels, mm.
+    pub depth_mae_glass_mm: Option<f64>,
+    /// Mean absolute expected-depth error on opaque pixels, mm.
+    pub depth_mae_opaque_mm: Option<f64>,
+    /// Training steps and samples per second.
+    pub steps: u64,
+    /// Trained samples per second.
+    pub samples_per_s: f64,
+}
+
+/// One point of the completeness-vs-σ curve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SigmaPoint {
+    /// Density threshold, 1/m.
+    pub sigma: f32,
+    /// Points in the cloud.
+    pub points: usize,
+    /// Per object kind (glass only): mean completeness at 5 mm.
+    pub completeness_5mm: BTreeMap<String, f64>,
+}
+
+/// One method on one scene.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MethodResult {
+    /// The method.
+    pub method: Method,
+    /// The first stage that failed, with its error; the figures of the later stages are absent.
+    pub error: Option<String>,
+    /// Points of the scene cloud the grasp stage saw.
+    pub cloud_points: usize,
+    /// Segments found that match no true object (floaters, merged desk parts): not grasped.
+    pub spurious_segments: usize,
+    /// GraspNet-style AP of all grasps of the scene against the true meshes.
+    pub scene_ap: Option<f64>,
+    /// Wall time of this method's own stages, s.
+    pub stage_s: BTreeMap<String, f64>,
+    /// Per true object, in scene order.
+    pub objects: Vec<ObjectResult>,
+}
+
+/// One true object under one method.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ObjectResult {
+    /// Instance id.
+    pub object_id: u16,
+    /// Kind (see [`TrueObject::kind`]).
+    pub kind: String,
+    /// The cloud's points attributed to this object against its true surface.
+    pub reconstruction: Option<ReconstructionMetrics>,
+    /// The segment matched to this object (None: missed).
+    pub segment: Option<SegmentMatch>,
+    /// Pose error of the matched segment (None: missed, or the pose stage failed on it).
+    pub pose: Option<PoseError>,
+    /// Completed by the shape prior (`nerf+prior` only).
+    pub completed: bool,
+    /// Predicted grasps of this object (None: none predicted).
+    pub grasps: Option<GraspFigures>,
+    /// Execution of the top-k grasps in the twin.
+    pub execution: Execution,
+}
+
+/// The segment matched to a true object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentMatch {
+    /// Segment id in the method's `segmentation.json`.
+    pub segment_id: u64,
+    /// Points in the segment.
+    pub points: usize,
+    /// IoU of the segment with the cloud points attributed to the object by the truth.
+    pub iou: f64,
+}
+
+/// Pose error of one object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoseError {
+    /// Symmetry class the pose stage gave (`revolute`, `key_region`, `prismatic`, `irregular`).
+    pub class: String,
+    /// Horizontal distance of the estimated base centre from the true one, mm.
+    pub centre_error_mm: f64,
+    /// Estimated height d_max minus the true height, mm.
+    pub height_error_mm: f64,
+    /// Handle direction error of a mug, degrees (None for other kinds or without a yaw).
+    pub yaw_error_deg: Option<f64>,
+}
+
+/// Predicted grasps of one object: the paper's Table I statistics and AP on the true meshes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspFigures {
+    /// Table I statistics of the predicted scores.
+    pub table: TableStats,
+    /// AP against the true meshes.
+    pub ap: f64,
+    /// Grasps the truth finds in collision.
+    pub truth_collision: usize,
+    /// Grasps the truth finds closing on nothing.
+    pub truth_empty: usize,
+}
+
+/// Outcomes of the executed grasps of one object (top-k by score). A method that predicts fewer
+/// than k grasps for an object is charged the missing attempts as `no_grasp`, so success rates
+/// share the denominator objects × k across methods.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Execution {
+    /// Attempts: k per object.
+    pub attempts: usize,
+    /// Lifted and held.
+    pub success: usize,
+    /// No inverse-kinematics solution within the arm's limits.
+    pub unreachable: usize,
+    /// The robot hit the desk or an object before closing.
+    pub collision: usize,
+    /// Closed on nothing.
+    pub empty: usize,
+    /// Held at first, lost during the lift or hold.
+    pub slipped: usize,
+    /// Attempts without a predicted grasp.
+    pub no_grasp: usize,
+}
+
+impl Execution {
+    fn add(&mut self, o: &Execution) {
+        self.attempts += o.attempts;
+        self.success += o.success;
+        self.unreachable += o.unreachable;
+        self.collision += o.collision;
+        self.empty += o.empty;
+        self.slipped += o.slipped;
+        self.no_grasp += o.no_grasp;
+    }
+    /// Share of attempts that succeeded (None without attempts).
+    pub fn success_rate(&self) -> Option<f64> {
+        (self.attempts > 0).then(|| self.success as f64 / self.attempts as f64)
+    }
+}
+
+/// Means over the objects of one kind (or of all kinds) under one method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KindSummary {
+    /// The method.
+    pub method: Method,
+    /// Object kind, or `all`.
+    pub kind: String,
+    /// Objects counted (over all scenes).
+    pub objects: usize,
+    /// Mean Chamfer distance, mm (over objects with points).
+    pub chamfer_mm: Option<f64>,
+    /// Mean accuracy at 2 and 5 mm.
+    pub accuracy: Vec<f64>,
+    /// Mean completeness at 2 and 5 mm.
+    pub completeness: Vec<f64>,
+    /// Mean F-score at 2 and 5 mm.
+    pub fscore: Vec<f64>,
+    /// Share of objects matched by a segment.
+    pub segmented: f64,
+    /// Mean segmentation IoU over matched objects.
+    pub iou: Option<f64>,
+    /// Mean centre error, mm.
+    pub centre_error_mm: Option<f64>,
+    /// Mean |height error|, mm.
+    pub height_error_mm: Option<f64>,
+    /// Mean mug yaw error, degrees.
+    pub yaw_error_deg: Option<f64>,
+    /// Table I: mean over objects of the best grasp score.
+    pub score_max: Option<f64>,
+    /// Table I: mean over objects of the top-5 mean score.
+    pub score_top5_mean: Option<f64>,
+    /// Table I: mean over objects of the top-10 mean score.
+    pub score_top10_mean: Option<f64>,
+    /// Mean AP over objects with grasps.
+    pub ap: Option<f64>,
+    /// Table II: executed outcomes summed over objects.
+    pub execution: Execution,
+    /// `execution.success / execution.attempts`.
+    pub success_rate: Option<f64>,
+}
+
+/// The aggregate tables.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Scenes that ran, and those that failed.
+    pub scenes: usize,
+    /// Scenes whose shared stages failed.
+    pub failed_scenes: usize,
+    /// Method runs that failed at some stage.
+    pub failed_methods: usize,
+    /// Per method and kind, then per method over `all` kinds.
+    pub rows: Vec<KindSummary>,
+    /// Total wall time per stage over all scenes, s.
+    pub stage_s: BTreeMap<String, f64>,
+}
+
+/// The paper's own numbers, printed beside ours: (what, paper value).
+pub const PAPER_TABLE1: [(&str, f64, f64); 3] =
+    [("max", 0.7259, 0.9327), ("top-5 mean", 0.4799, 0.8132), ("top-10 mean", 0.4273, 0.7485)];
+/// The paper's Table II success rates, per kind as our kinds name them.
+pub const PAPER_TABLE2: [(&str, &str, f64); 4] = [
+    ("cylindrical_cup", "nerf", 0.9077),
+    ("prismatic_cup", "nerf", 0.8772),
+    ("mug", "nerf", 0.2727),
+    ("mug", "nerf+prior", 0.8378),
+];
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+fn summarise(method: Method, kind: &str, objects: &[&ObjectResult]) -> KindSummary {
+    let recon: Vec<&ReconstructionMetrics> = objects.iter().filter_map(|o| o.reconstruction.as_ref()).collect();
+    let per_threshold = |f: &dyn Fn(&ReconstructionMetrics) -> &Vec<f64>| -> Vec<f64> {
+        let n = recon.first().map_or(0, |r| f(r).len());
+        (0..n).map(|i| mean(recon.iter().map(|r| f(r)[i])).unwrap_or(0.0)).collect()
+    };
+    let mut execution = Execution::default();
+    for o in objects {
+        execution.add(&o.execution);
+    }
+    let grasps: Vec<&GraspFigures> = objects.iter().filter_map(|o| o.grasps.as_ref()).collect();
+    KindSummary {
+        method,
+        kind: kind.into(),
+        objects: objects.len(),
+        chamfer_mm: mean(recon.iter().filter_map(|r| r.chamfer_mm)),
+        accuracy: per_threshold(&|r| &r.accuracy),
+        completeness: per_threshold(&|r| &r.completeness),
+        fscore: per_threshold(&|r| &r.fscore),
+        segmented: if objects.is_empty() {
+            0.0
+        } else {
+            objects.iter().filter(|o| o.segment.is_some()).count() as f64 / objects.len() as f64
+        },
+        iou: mean(objects.iter().filter_map(|o| o.segment.as_ref().map(|s| s.iou))),
+        centre_error_mm: mean(objects.iter().filter_map(|o| o.pose.as_ref().map(|p| p.centre_error_mm))),
+        height_error_mm: mean(objects.iter().filter_map(|o| o.pose.as_ref().map(|p| p.height_error_mm.abs()))),
+        yaw_error_deg: mean(objects.iter().filter_map(|o| o.pose.as_ref().and_then(|p| p.yaw_error_deg))),
+        // Objects without grasps score 0 in Table I: the method found nothing to grasp there.
+        score_max: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.max).unwrap_or(0.0))),
+        score_top5_mean: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.top5_mean).unwrap_or(0.0))),
+        score_top10_mean: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.top10_mean).unwrap_or(0.0))),
+        ap: mean(grasps.iter().map(|g| g.ap)),
+        success_rate: execution.success_rate(),
+        execution,
+    }
+}
+
+/// Recomputes the aggregate tables from the scenes.
+pub fn summarise_scenes(methods: &[Method], scenes: &[SceneResult]) -> Summary {
+    let mut rows = Vec::new();
+    for &method in methods {
+        let results: Vec<&MethodResult> =
+            scenes.iter().flat_map(|s| s.methods.iter().filter(move |m| m.method == method)).collect();
+        let objects: Vec<&ObjectResult> = results.iter().flat_map(|m| m.objects.iter()).collect();
+        let mut kinds: Vec<&str> = objects.iter().map(|o| o.kind.as_str()).collect();
+        kinds.sort();
+        kinds.dedup();
+        for kind in kinds {
+            let of_kind: Vec<&ObjectResult> = objects.iter().copied().filter(|o| o.kind == kind).collect();
+            rows.push(summarise(method, kind, &of_kind));
+        }
+        rows.push(summarise(method, "all", &objects));
+    }
+    let mut stage_s = BTreeMap::new();
+    for s in scenes {
+        for (k, v) in &s.stage_s {
+            *stage_s.entry(k.clone()).or_insert(0.0) += v;
+        }
+        for m in &s.methods {
+            for (k, v) in &m.stage_s {
+                *stage_s.entry(format!("{}/{k}", m.method.name())).or_insert(0.0) += v;
+            }
+        }
+    }
+    Summary {
+        scenes: scenes.len(),
+        failed_scenes: scenes.iter().filter(|s| s.error.is_some()).count(),
+        failed_methods: scenes.iter().flat_map(|s| &s.methods).filter(|m| m.error.is_some()).count(),
+        rows,
+        stage_s,
+    }
+}
+
+/// The `units` block of every results file.
+pub fn units() -> BTreeMap<String, String> {
+    [
+        ("_mm", "millimetres"),
+        ("_m", "metres"),
+        ("_deg", "degrees"),
+        ("_s", "seconds (wall time)"),
+        ("_mb", "megabytes (10^6 bytes)"),
+        ("_db", "decibels"),
+        ("sigma", "density, 1/m"),
+        ("accuracy, completeness, fscore", "shares in [0, 1] at the thresholds in `thresholds_mm` (2 and 5 mm)"),
+        ("success_rate, segmented, iou, ap, ssim", "shares in [0, 1]"),
+        ("score_*", "grasp quality 1.1 − μ_min of the force-closure test, as the paper's Table I"),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect()
+}
+
+impl Results {
+    /// Reads a results file, checking its schema version.
+    pub fn load(path: &Path) -> anyhow::Result<Results> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let version = v.get("schema_version").and_then(|x| x.as_u64());
+        if version != Some(SCHEMA_VERSION as u64) {
+            bail!("{}: schema_version {version:?}, this glassgrasp reads {SCHEMA_VERSION}", path.display());
+        }
+        serde_json::from_value(v).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
+    }
+
+    /// Writes the file atomically.
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        scenes::mesh::write_atomic(path, serde_json::to_string_pretty(self)?.as_bytes())?;
+        Ok(())
+    }
+
+    /// Merges shard results of one config into one file: the scenes in config order, the tables
+    /// recomputed. Shards of different configs, or the same scene twice, are errors.
+    pub fn merge(parts: Vec<(String, Results)>) -> anyhow::Result<Results> {
+        let Some((first_name, first)) = parts.first() else { bail!("nothing to merge") };
+        let mut by_key: BTreeMap<String, SceneResult> = BTreeMap::new();
+        let mut shards = Vec::new();
+        let (mut wall, mut peak) = (0.0f64, 0.0f64);
+        for (name, r) in &parts {
+            if r.config_hash != first.config_hash {
+                bail!(
+                    "{name} ran config {} (hash {}), {first_name} ran {} (hash {})",
+                    r.config.name,
+                    r.config_hash,
+                    first.config.name,
+                    first.config_hash
+                );
+            }
+            for s in &r.scenes {
+                if by_key.insert(s.key.clone(), s.clone()).is_some() {
+                    bail!("scene {} is in more than one input ({name} and another)", s.key);
+                }
+            }
+            shards.extend(r.shards.iter().cloned());
+            wall += r.wall_s;
+            peak = peak.max(r.peak_memory_mb);
+        }
+        shards.sort();
+        shards.dedup();
+        let order: Vec<String> = first.config.scene_list().iter().map(|(p, s)| scene_key(p, *s)).collect();
+        let mut scenes: Vec<SceneResult> = order.iter().filter_map(|k| by_key.remove(k)).collect();
+        if let Some(k) = by_key.keys().next() {
+            bail!("scene {k} is not in config {}", first.config.name);
+        }
+        scenes.shrink_to_fit();
+        let summary = summarise_scenes(&first.config.methods, &scenes);
+        Ok(Results {
+            schema_version: SCHEMA_VERSION,
+            glassgrasp_version: first.glassgrasp_version.clone(),
+            units: units(),
+            config: first.config.clone(),
+            config_hash: first.config_hash.clone(),
+            shards,
+            threads: first.threads,
+            wall_s: wall,
+            peak_memory_mb: peak,
+            scenes,
+            summary,
+        })
+    }
+}
+
+/// The folder name and identity of a scene: `<preset file stem>-<seed>`.
+pub fn scene_key(preset: &str, seed: u64) -> String {
+    let stem = Path::new(preset).file_stem().and_then(|s| s.to_str()).unwrap_or(preset);
+    format!("{stem}-{seed}")
+}
+
+/// One line of `bench compare`: a figure of a (method, kind) row in both files.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Change {
+    /// `method/kind`.
+    pub row: String,
+    /// Figure name.
+    pub figure: &'static str,
+    /// Value in the first file.
+    pub before: Option<f64>,
+    /// Value in the second file.
+    pub after: Option<f64>,
+    /// Whether the change is worse by more than the tolerance.
+    pub regression: bool,
+}
+
+/// Compares the tables of two results. A figure regresses when it gets worse by more than
+/// `tolerance` (absolute, in the figure's unit for errors; shares for rates), or disappears.
+pub fn compare(a: &Results, b: &Results, tolerance: f64) -> Vec<Change> {
+    // (name, getter, higher is better)
+    type Getter = fn(&KindSummary) -> Option<f64>;
+    let figures: [(&'static str, Getter, bool); 8] = [
+        ("success_rate", |r| r.success_rate, true),
+        ("fscore@5mm", |r| r.fscore.get(1).copied(), true),
+        ("completeness@5mm", |r| r.completeness.get(1).copied(), true),
+        ("chamfer_mm", |r| r.chamfer_mm, false),
+        ("iou", |r| r.iou, true),
+        ("centre_error_mm", |r| r.centre_error_mm, false),
+        ("score_max", |r| r.score_max, true),
+        ("ap", |r| r.ap, true),
+    ];
+    let mut out = Vec::new();
+    let find =
+        |r: &Results, method: Method, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
+    let mut keys: Vec<(Method, String)> =
+        a.summary.rows.iter().chain(&b.summary.rows).map(|r| (r.method, r.kind.clone())).collect();
+    keys.sort();
+    keys.dedup();
+    for (method, kind) in keys {
+        let (ra, rb) = (find(a, method, &kind), find(b, method, &kind));
+        for (figure, get, higher_better) in figures {
+            let before = ra.as_ref().and_then(get);
+            let after = rb.as_ref().and_then(get);
+            let regression = match (before, after) {
+                (Some(x), Some(y)) => {
+                    if higher_better {
+                        y < x - tolerance
+                    } else {
+                        y > x + tolerance
+                    }
+                }
+                (Some(_), None) => true,
+                _ => false,
+            };
+            if before != after {
+                out.push(Change { row: format!("{}/{kind}", method.name()), figure, before, after, regression });
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn object(kind: &str, success: usize, attempts: usize, score: Option<f64>) -> ObjectResult {
+        ObjectResult {
+            object_id: 1,
+            kind: kind.into(),
+            reconstruction: None,
+            segment: None,
+            pose: None,
+            completed: false,
+            grasps: score.map(|s| GraspFigures {
+                table: TableStats {
+                    count: 1,
+                    max: Some(s),
+                    top5_mean: Some(s),
+                    top5_var: Some(0.0),
+                    top10_mean: Some(s),
+                    top10_var: Some(0.0),
+                },
+                ap: 0.5,
+                truth_collision: 0,
+                truth_empty: 0,
+            }),
+            execution: Execution { attempts, success, no_grasp: attempts - success, ..Default::default() },
+        }
+    }
+
+    #[test]
+    fn kind_rows_sum_attempts_and_charge_missing_grasps_zero_score() {
+        let objects = [object("mug", 3, 10, Some(0.9)), object("mug", 0, 10, None), object("cup", 10, 10, Some(0.5))];
+        let refs: Vec<&ObjectResult> = objects.iter().collect();
+        let mug: Vec<&ObjectResult> = refs.iter().copied().filter(|o| o.kind == "mug").collect();
+        let row = summarise(Method::Nerf, "mug", &mug);
+        assert_eq!(row.execution.attempts, 20);
+        assert_eq!(row.success_rate, Some(0.15));
+        assert!((row.score_max.unwrap() - 0.45).abs() < 1e-12, "the object without grasps scores 0");
+        let all = summarise(Method::Nerf, "all", &refs);
+        assert_eq!(all.success_rate, Some(13.0 / 30.0));
+    }
+
+    #[test]
+    fn compare_flags_only_changes_worse_than_the_tolerance() {
+        let row = |rate: f64| KindSummary { success_rate: Some(rate), ..summarise(Method::Truth, "mug", &[]) };
+        let results = |rate: f64| Results {
+            schema_version: SCHEMA_VERSION,
+            glassgrasp_version: "t".into(),
+            units: units(),
+            config: toml::from_str("name = \"t\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n").unwrap(),
+            config_hash: "h".into(),
+            shards: vec!["0/1".into()],
+            threads: 1,
+            wall_s: 0.0,
+            peak_memory_mb: 0.0,
+            scenes: Vec::new(),
+            summary: Summary { rows: vec![row(rate)], ..Default::default() },
+        };
+        let c = compare(&results(0.8), &results(0.78), 0.05);
+        assert_eq!(c.len(), 1);
+        assert!(!c[0].regression, "a 2-point drop is within a 5-point tolerance");
+        let c = compare(&results(0.8), &results(0.7), 0.05);
+        assert!(c[0].regression);
+        let c = compare(&results(0.7), &results(0.8), 0.05);
+        assert!(!c[0].regression, "an improvement is no regression");
+        assert!(compare(&results(0.8), &results(0.8), 0.0).is_empty());
+    }
+}

@@ -1,0 +1,179 @@
+//! The benchmark end to end: the smoke config with its physical sanity checks, resuming an
+//! interrupted run, and config errors caught before any work.
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_glassgrasp"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gg-bench-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    d
+}
+
+fn config_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
+}
+
+fn read(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+/// The summary row of (method, kind).
+fn row<'a>(r: &'a Value, method: &str, kind: &str) -> &'a Value {
+    r["summary"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["method"] == method && x["kind"] == kind)
+        .unwrap_or_else(|| panic!("no row {method}/{kind}"))
+}
+
+/// The object result of `kind` under `method` in the first scene.
+fn object<'a>(r: &'a Value, method: &str, kind: &str) -> &'a Value {
+    let m = r["scenes"][0]["methods"].as_array().unwrap().iter().find(|m| m["method"] == method).unwrap();
+    assert!(m["error"].is_null(), "{method} failed: {}", m["error"]);
+    m["objects"].as_array().unwrap().iter().find(|o| o["kind"] == kind).unwrap()
+}
+
+#[test]
+fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
+    let out = tmp("smoke");
+    let o = bin().args(["bench", "run", "--config"]).arg(config_path("smoke.toml")).arg("--out").arg(&out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "bench run failed:\n{}\n{stderr}", String::from_utf8_lossy(&o.stdout));
+    let r = read(&out.join("results.json"));
+    assert_eq!(r["schema_version"], 1);
+    assert_eq!(r["summary"]["failed_methods"], 0);
+
+    // The truth cloud is a perfect (independently sampled) reconstruction: nearly every true
+    // surface sample has a truth point within 5 mm, the segmentation isolates the cup, and the
+    // pose stage finds its centre within a few millimetres.
+    let cup = object(&r, "truth", "cylindrical_cup");
+    assert!(cup["reconstruction"]["completeness"][1].as_f64().unwrap() > 0.95, "{cup}");
+    assert!(cup["segment"]["iou"].as_f64().unwrap() > 0.8, "{cup}");
+    assert!(cup["pose"]["centre_error_mm"].as_f64().unwrap() < 5.0, "{cup}");
+    // A cup narrower than the 85 mm gripper, with exact geometry, is lifted by some top grasp.
+    assert!(cup["execution"]["success"].as_u64().unwrap() >= 1, "{cup}");
+    assert!(row(&r, "truth", "cylindrical_cup")["success_rate"].as_f64().unwrap() > 0.0);
+
+    // Structured light loses transparent surfaces: the sensor sees less of the glass cup than of
+    // the opaque box, and less of it than the NeRF's density does.
+    let sensor_glass = object(&r, "sensor", "cylindrical_cup")["reconstruction"]["completeness"][1].as_f64().unwrap();
+    let sensor_box = object(&r, "sensor", "box")["reconstruction"]["completeness"][1].as_f64().unwrap();
+    let nerf_glass = object(&r, "nerf", "cylindrical_cup")["reconstruction"]["completeness"][1].as_f64().unwrap();
+    assert!(sensor_glass < sensor_box, "sensor: glass {sensor_glass} vs box {sensor_box}");
+    assert!(sensor_glass < nerf_glass, "glass completeness: sensor {sensor_glass} vs NeRF {nerf_glass}");
+
+    // The report stands alone: tables, and the images inlined in the HTML.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("Table I") && md.contains("Table II") && md.contains("90.77 %"));
+    assert!(md.contains("](scenes/tiny-7/figures/render.png)"));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("data:image/png;base64,") && html.contains("<svg"));
+
+    // Comparing a run with itself changes nothing; a merge of the one shard reproduces its tables.
+    let res = out.join("results.json");
+    let o = bin().args(["bench", "compare"]).arg(&res).arg(&res).arg("--fail-on-regression").output().unwrap();
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("no figure changed"));
+    let merged = out.join("merged");
+    let o = bin().args(["bench", "merge", "--out"]).arg(&merged).arg(&res).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read(&merged.join("results.json"))["summary"]["rows"], r["summary"]["rows"]);
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// A minimal, fast config: the truth method only, on the tiny scene.
+fn truth_config(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join("truth.toml");
+    std::fs::write(
+        &p,
+        "name = \"resume\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [7]\n[render]\nviews = 4\nwidth = 48\nheight = 36\nspp = 4\n[grasp]\ntop_k = 3\n",
+    )
+    .unwrap();
+    p
+}
+
+/// The parts of a results file that must not depend on interruptions (everything but times).
+fn figures(r: &Value) -> Value {
+    let mut scenes = r["scenes"].clone();
+    for s in scenes.as_array_mut().unwrap() {
+        s.as_object_mut().unwrap().remove("stage_s");
+        for m in s["methods"].as_array_mut().unwrap() {
+            m.as_object_mut().unwrap().remove("stage_s");
+        }
+    }
+    scenes
+}
+
+#[test]
+fn a_run_killed_after_its_first_stage_resumes_to_the_same_results() {
+    let base = tmp("resume");
+    let config = truth_config(&base);
+    let whole = base.join("whole");
+    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&whole).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let cut = base.join("cut");
+    let mut child = bin()
+        .args(["bench", "run", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&cut)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stamp = cut.join("scenes/tiny-7/scene/stage.json");
+    let t0 = Instant::now();
+    while !stamp.exists() && t0.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().ok();
+    child.wait().unwrap();
+    assert!(stamp.exists(), "the first stage never finished");
+    assert!(!cut.join("results.json").exists(), "killed before the end");
+
+    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&cut).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("[tiny-7] scene: cached"), "the finished stage is reused:\n{stderr}");
+    assert_eq!(figures(&read(&cut.join("results.json"))), figures(&read(&whole.join("results.json"))));
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
+fn bad_configs_are_named_errors_before_any_work() {
+    let base = tmp("bad");
+    std::fs::create_dir_all(&base).unwrap();
+    let cases = [
+        (
+            "preset",
+            "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"no_such_preset\"\nseeds = [1]\n",
+            "no_such_preset",
+        ),
+        ("method", "name = \"x\"\nmethods = [\"lidar\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n", "lidar"),
+        ("field", "name = \"x\"\nmethods = [\"truth\"]\nspeed = 3\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n", "speed"),
+        (
+            "range",
+            "name = \"x\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[nerf]\nbudget_s = -1\n",
+            "nerf.budget_s",
+        ),
+    ];
+    for (name, text, expect) in cases {
+        let p = base.join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let out = base.join(format!("out-{name}"));
+        let o = bin().args(["bench", "run", "--config"]).arg(&p).arg("--out").arg(&out).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{name}: accepted");
+        assert!(stderr.contains(expect), "{name}: error does not name {expect:?}:\n{stderr}");
+        assert!(!out.exists(), "{name}: work started before the config was checked");
+    }
+    std::fs::remove_dir_all(&base).ok();
+}
