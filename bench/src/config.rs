@@ -94,10 +94,14 @@ pub struct NerfBudget {
     /// Further thresholds (1/m) whose clouds are scored for the completeness-vs-σ plot (no
     /// grasping); empty: none.
     pub sigma_sweep: Vec<f32>,
+    /// `[nerf.model]`: fields of the NeRF's model and training configuration
+    /// (`pipeline::nerf::NerfConfig`, e.g. `target_samples_per_step`, `encoding.log2_table_size`);
+    /// missing fields take its defaults.
+    pub model: Option<serde_json::Value>,
 }
 impl Default for NerfBudget {
     fn default() -> Self {
-        NerfBudget { budget_s: 240.0, holdout_every: 8, sigma: 10.0, resolution: 256, sigma_sweep: Vec::new() }
+        NerfBudget { budget_s: 240.0, holdout_every: 8, sigma: 10.0, resolution: 256, sigma_sweep: Vec::new(), model: None }
     }
 }
 
@@ -245,6 +249,10 @@ impl BenchConfig {
         let n = &self.nerf;
         if !(n.budget_s > 0.0 && n.budget_s <= 86_400.0) {
             bail!("`nerf.budget_s` = {} must be within (0, 86400] s", n.budget_s);
+        }
+        if let Some(m) = &n.model {
+            serde_json::from_value::<pipeline::nerf::NerfConfig>(m.clone())
+                .context("`nerf.model` is not a NeRF configuration")?;
         }
         if !(16..=1024).contains(&n.resolution) {
             bail!("`nerf.resolution` = {} must be within [16, 1024]", n.resolution);

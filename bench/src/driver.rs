@@ -257,6 +257,10 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
         if !glass.is_empty() {
             train.extend(args(&["--glass-ids", &glass.join(",")]));
         }
+        let model_json = n.model.as_ref().map(serde_json::to_string).transpose()?;
+        if model_json.is_some() {
+            train.extend(args(&["--config", "{dir}/model.json"]));
+        }
         let cloud = args(&[
             "nerf",
             "cloud",
@@ -271,8 +275,11 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             "{dir}/cloud.ply",
         ]);
         let r = job
-            .stage("nerf", &format!("{render_key}|{}|{}", train.join(" "), cloud.join(" ")), |dir| {
+            .stage("nerf", &format!("{render_key}|{}|{}|{model_json:?}", train.join(" "), cloud.join(" ")), |dir| {
                 let d = path_arg(dir)?;
+                if let Some(m) = &model_json {
+                    scenes::mesh::write_atomic(&dir.join("model.json"), m.as_bytes())?;
+                }
                 for a in [&train, &cloud] {
                     crate::run_cli(&a.iter().map(|x| x.replace("{dir}", &d)).collect::<Vec<_>>())?;
                 }
@@ -524,8 +531,8 @@ fn run_method(
         let sj = path_arg(&shared.scene_json)?;
         job.stage(&twin_name, &format!("{grasp_key}|{top_k}|{mode}|{max_z}"), |dir| {
             let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
-            let base = (mode == "arm").then(|| twin::ArmPlacement::default().position);
-            let chosen = executable_top_k(all, top_k, max_z, base);
+            let arm = (mode == "arm").then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()));
+            let chosen = executable_top_k(all, top_k, max_z, arm.as_ref());
             if chosen.is_empty() {
                 return Ok(());
             }
@@ -567,17 +574,20 @@ fn completed_objects(dir: &Path) -> anyhow::Result<HashMap<u64, PathBuf>> {
 }
 
 /// The `k` grasps of each object the twin executes (objects in id order): those whose approach
-/// has a world z component of at most `approach_max_z`, by predicted score, ties (the scores
-/// saturate at 1) going to the approach a desk-mounted arm reaches most easily: the larger
-/// `−approach.z + approach · (grasp − base)/|grasp − base|`, i.e. from above and from the side
-/// facing away from the arm's base at `base` (world, m; None: floating gripper, only from
-/// above). Uses only the prediction and the robot's own placement, never the truth.
-fn executable_top_k(mut grasps: Vec<twin::Grasp>, k: usize, approach_max_z: f64, base: Option<glam::DVec3>) -> Vec<twin::Grasp> {
-    grasps.retain(|g| g.rotation.x_axis.z <= approach_max_z);
-    let reach = |g: &twin::Grasp| {
-        -g.rotation.x_axis.z + base.map_or(0.0, |b| g.rotation.x_axis.dot((g.translation - b).normalize_or_zero()))
-    };
-    grasps.sort_by(|a, b| a.object_id.cmp(&b.object_id).then(b.score.total_cmp(&a.score)).then(reach(b).total_cmp(&reach(a))));
+/// has a world z component of at most `approach_max_z` and, with an arm, that the arm's own
+/// kinematics reach (an IK plan for approach, grasp and lift; the robot knows this without the
+/// truth), by predicted score; ties (the scores saturate at 1) go to the steeper approach from
+/// above.
+fn executable_top_k(
+    mut grasps: Vec<twin::Grasp>,
+    k: usize,
+    approach_max_z: f64,
+    arm: Option<&twin::ArmKinematics>,
+) -> Vec<twin::Grasp> {
+    grasps.retain(|g| g.rotation.x_axis.z <= approach_max_z && arm.is_none_or(|a| a.reaches(g)));
+    grasps.sort_by(|a, b| {
+        a.object_id.cmp(&b.object_id).then(b.score.total_cmp(&a.score)).then(a.rotation.x_axis.z.total_cmp(&b.rotation.x_axis.z))
+    });
     let mut out: Vec<twin::Grasp> = Vec::new();
     for g in grasps {
         if out.iter().filter(|x| x.object_id == g.object_id).count() < k {
@@ -747,8 +757,8 @@ mod tests {
     use super::*;
     use glam::{DMat3, DVec3};
 
-    /// A grasp approaching along `approach` (world) at the origin.
-    fn grasp(object_id: i64, score: f64, approach: DVec3) -> twin::Grasp {
+    /// A grasp approaching along `approach` (world) at `at`.
+    fn grasp(object_id: i64, score: f64, approach: DVec3, at: DVec3) -> twin::Grasp {
         let x = approach.normalize();
         let y = x.any_orthonormal_vector();
         twin::Grasp {
@@ -757,32 +767,36 @@ mod tests {
             height: 0.02,
             depth: 0.02,
             rotation: DMat3::from_cols(x, y, x.cross(y)),
-            translation: DVec3::ZERO,
+            translation: at,
             object_id,
         }
     }
 
     #[test]
-    fn the_executed_grasps_are_the_best_of_each_object_from_above_reachable_first() {
-        let down = -DVec3::Z;
+    fn the_executed_grasps_are_the_best_reachable_ones_of_each_object() {
+        let (down, o) = (-DVec3::Z, DVec3::new(0.0, 0.0, 0.05));
         let g = vec![
-            grasp(2, 0.1, down),
-            grasp(1, 0.5, down),
-            grasp(2, 0.9, down),
-            grasp(1, 0.7, down),
-            grasp(2, 0.4, down),
-            grasp(1, 0.2, down),
+            grasp(2, 0.1, down, o),
+            grasp(1, 0.5, down, o),
+            grasp(2, 0.9, down, o),
+            grasp(1, 0.7, down, o),
+            grasp(2, 0.4, down, o),
         ];
         let k = executable_top_k(g, 2, 0.0, None);
         let got: Vec<(i64, f64)> = k.iter().map(|g| (g.object_id, g.score)).collect();
         assert_eq!(got, vec![(1, 0.7), (1, 0.5), (2, 0.9), (2, 0.4)]);
-        // From below is never executed; of equal scores, from above goes first, then the side
-        // facing away from the base (at -x).
-        let g = vec![grasp(1, 1.0, DVec3::Z), grasp(1, 1.0, -DVec3::X), grasp(1, 1.0, DVec3::X), grasp(1, 1.0, -DVec3::Z)];
-        let k = executable_top_k(g, 4, 0.0, Some(DVec3::new(-0.3, 0.0, 0.0)));
-        assert_eq!(k.len(), 3);
+        // From below is never executed; of equal scores the steeper approach goes first.
+        let side = DVec3::new(1.0, 0.0, -0.2);
+        let k = executable_top_k(vec![grasp(1, 1.0, DVec3::Z, o), grasp(1, 1.0, side, o), grasp(1, 1.0, down, o)], 3, 0.0, None);
+        assert_eq!(k.len(), 2);
         assert!(k[0].rotation.x_axis.z < -0.99);
-        assert!(k[1].rotation.x_axis.x > 0.99 && k[2].rotation.x_axis.x < -0.99);
+        // The arm (base at x = -0.3 m, 0.5 m reach) cannot reach 1.5 m away, but reaches 0.3 m in front of it.
+        let arm = twin::ArmKinematics::new(&twin::ArmPlacement::default());
+        let far = grasp(1, 1.0, down, DVec3::new(1.2, 0.0, 0.05));
+        let near = grasp(1, 0.5, down, DVec3::new(0.0, 0.0, 0.05));
+        let k = executable_top_k(vec![far, near], 2, 0.0, Some(&arm));
+        assert_eq!(k.len(), 1);
+        assert_eq!(k[0].score, 0.5);
     }
 
     #[test]

@@ -32,4 +32,4 @@ pub mod ur3e;
 pub use error::{Result, TwinError};
 pub use grasp::Grasp;
 pub use model::{ArmPlacement, Mode, ModelOptions};
-pub use sim::{Outcome, TrialResult, Twin};
+pub use sim::{ArmKinematics, Outcome, TrialResult, Twin};

@@ -24,7 +24,7 @@
 use crate::error::{Result, TwinError};
 use crate::grasp::Grasp;
 use crate::gripper as g;
-use crate::model::{self, Mode, ModelOptions, names};
+use crate::model::{self, ArmPlacement, Mode, ModelOptions, names};
 use crate::ur3e;
 use glam::{DMat3, DMat4, DQuat, DVec3};
 use mujoco_rs::prelude::*;
@@ -301,31 +301,8 @@ impl Twin {
     }
 
     /// `base_from_flange` for a gripper pose in the world.
-    fn base_from_flange(&self, world_from_gripper: &DMat4) -> DMat4 {
-        self.base_from_world * *world_from_gripper * g::FLANGE_FROM_GRIPPER.inverse()
-    }
-
-    /// IK along a straight path from `from` to `to` (gripper poses, same rotation), starting at
-    /// configuration `q0` (which solves `from`): each point's solution nearest the previous one.
-    fn ik_path(&self, from: &DMat4, to: &DMat4, q0: [f64; 6]) -> Option<Vec<[f64; 6]>> {
-        let a = from.w_axis.truncate();
-        let b = to.w_axis.truncate();
-        let n = ((b - a).length() / PATH_STEP).ceil().max(1.0) as usize;
-        let mut out = Vec::with_capacity(n + 1);
-        out.push(q0);
-        let mut prev = q0;
-        for k in 1..=n {
-            let mut t = *from;
-            t.w_axis = (a + (b - a) * (k as f64 / n as f64)).extend(1.0);
-            let sols = ur3e::solutions_near(&self.base_from_flange(&t), &prev);
-            let q = *sols.first()?;
-            if (0..6).any(|i| (q[i] - prev[i]).abs() > MAX_PATH_JUMP) {
-                return None;
-            }
-            out.push(q);
-            prev = q;
-        }
-        Some(out)
+    fn kinematics(&self) -> ArmKinematics {
+        ArmKinematics { base_from_world: self.base_from_world }
     }
 
     /// True when the arm links (not the gripper) touch the desk or an object at configuration `q`.
@@ -348,10 +325,11 @@ impl Twin {
     /// collision-free at the grasp; when all collide, the first feasible one.
     fn plan_arm(&self, data: &mut MjData<&MjModel>, pre: &DMat4, grasp: &DMat4, lift: &DMat4) -> Option<(ArmPlan, [f64; 6])> {
         let mut fallback = None;
-        for q_grasp in ur3e::solutions_near(&self.base_from_flange(grasp), &ur3e::HOME) {
+        let k = self.kinematics();
+        for q_grasp in ur3e::solutions_near(&k.base_from_flange(grasp), &ur3e::HOME) {
             // Walk back from the grasp to the pre-grasp, so the approach ends exactly at q_grasp.
-            let Some(mut back) = self.ik_path(grasp, pre, q_grasp) else { continue };
-            let Some(lift_path) = self.ik_path(grasp, lift, q_grasp) else { continue };
+            let Some(mut back) = k.ik_path(grasp, pre, q_grasp) else { continue };
+            let Some(lift_path) = k.ik_path(grasp, lift, q_grasp) else { continue };
             back.reverse();
             let plan = ArmPlan { pre: back[0], approach: back, lift: lift_path };
             if !self.arm_collides(data, &q_grasp) && !self.arm_collides(data, &plan.pre) {
@@ -377,11 +355,7 @@ impl Twin {
             object_id: grasp.object_id,
             known: self.object_ids.clone(),
         })?;
-        let wfg = g::world_from_gripper(&grasp.rotation, grasp.translation, grasp.depth);
-        let mut pre = wfg;
-        pre.w_axis = (wfg.w_axis.truncate() - APPROACH_DISTANCE * grasp.approach()).extend(1.0);
-        let mut lift = wfg;
-        lift.w_axis = (wfg.w_axis.truncate() + LIFT_HEIGHT * DVec3::Z).extend(1.0);
+        let (pre, wfg, lift) = trial_poses(grasp);
         let open_closure = g::closure_for_width((grasp.width + PRESHAPE_MARGIN).min(g::STROKE));
         let mut result = TrialResult {
             grasp_index: index,
@@ -659,4 +633,64 @@ fn interp_path(path: &[[f64; 6]], u: f64) -> [f64; 6] {
         return path[0];
     }
     std::array::from_fn(|i| path[k][i] * (1.0 - w) + path[k + 1][i] * w)
+}
+/// The pre-grasp, grasp and lift poses of the gripper (world from gripper) of a trial.
+fn trial_poses(grasp: &Grasp) -> (DMat4, DMat4, DMat4) {
+    let wfg = g::world_from_gripper(&grasp.rotation, grasp.translation, grasp.depth);
+    let mut pre = wfg;
+    pre.w_axis = (wfg.w_axis.truncate() - APPROACH_DISTANCE * grasp.approach()).extend(1.0);
+    let mut lift = wfg;
+    lift.w_axis = (wfg.w_axis.truncate() + LIFT_HEIGHT * DVec3::Z).extend(1.0);
+    (pre, wfg, lift)
+}
+
+/// The arm's kinematics at its placement, without any scene: what the robot knows about itself.
+#[derive(Debug, Clone, Copy)]
+pub struct ArmKinematics {
+    base_from_world: DMat4,
+}
+
+impl ArmKinematics {
+    /// The kinematics of a UR3e standing at `placement`.
+    pub fn new(placement: &ArmPlacement) -> Self {
+        ArmKinematics { base_from_world: placement.world_from_base().inverse() }
+    }
+
+    fn base_from_flange(&self, world_from_gripper: &DMat4) -> DMat4 {
+        self.base_from_world * *world_from_gripper * g::FLANGE_FROM_GRIPPER.inverse()
+    }
+
+    /// IK along a straight path from `from` to `to` (gripper poses, same rotation), starting at
+    /// configuration `q0` (which solves `from`): each point's solution nearest the previous one.
+    fn ik_path(&self, from: &DMat4, to: &DMat4, q0: [f64; 6]) -> Option<Vec<[f64; 6]>> {
+        let a = from.w_axis.truncate();
+        let b = to.w_axis.truncate();
+        let n = ((b - a).length() / PATH_STEP).ceil().max(1.0) as usize;
+        let mut out = Vec::with_capacity(n + 1);
+        out.push(q0);
+        let mut prev = q0;
+        for k in 1..=n {
+            let mut t = *from;
+            t.w_axis = (a + (b - a) * (k as f64 / n as f64)).extend(1.0);
+            let sols = ur3e::solutions_near(&self.base_from_flange(&t), &prev);
+            let q = *sols.first()?;
+            if (0..6).any(|i| (q[i] - prev[i]).abs() > MAX_PATH_JUMP) {
+                return None;
+            }
+            out.push(q);
+            prev = q;
+        }
+        Some(out)
+    }
+
+    /// Whether a trial of `grasp` has a kinematic plan: an IK solution within the joint limits at
+    /// the grasp from which the straight approach (from the pre-grasp) and the lift stay
+    /// continuous. Collisions are not checked (they need the scene); a grasp that fails here
+    /// is `unreachable` in [`Twin::run_trial`].
+    pub fn reaches(&self, grasp: &Grasp) -> bool {
+        let (pre, wfg, lift) = trial_poses(grasp);
+        ur3e::solutions_near(&self.base_from_flange(&wfg), &ur3e::HOME)
+            .into_iter()
+            .any(|q| self.ik_path(&wfg, &pre, q).is_some() && self.ik_path(&wfg, &lift, q).is_some())
+    }
 }

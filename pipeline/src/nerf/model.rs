@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// Occupancy-grid settings (see [`super::occupancy::OccupancyGrid`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct OccupancyConfig {
     /// Cells per axis over the scene bound (instant-ngp: 128 per cascade).
     pub resolution: usize,
@@ -30,7 +30,7 @@ impl Default for OccupancyConfig {
 
 /// Everything that defines a NeRF model and its training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct NerfConfig {
     /// Position encoding.
     pub encoding: HashEncodingConfig,

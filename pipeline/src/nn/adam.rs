@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 /// `decay_start` (instant-ngp: ×0.33 every 10 000 steps after 20 000; scaled here to the shorter
 /// CPU runs: ×0.33 every 2 000 steps after 4 000).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct AdamConfig {
     /// Base learning rate.
     pub lr: f32,

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 /// T = 2¹⁷ keeps the tables at 4.2 M parameters (16.8 MB, with Adam's moments 50 MB), which fits the
 /// caches and memory bandwidth of the small machine far better than 16.8 M.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct HashEncodingConfig {
     /// Number of levels L.
     pub levels: usize,
