@@ -3,7 +3,7 @@
 //! mean shape.
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, compare_surfaces, synthetic_observation};
+use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, synthetic_observation};
 use pipeline::complete::shapes::PriorShape;
 use pipeline::complete::{CompletionConfig, Prior, PriorConfig, complete, mean_shape, train_prior, training_set};
 use scenes::Pose;
@@ -166,15 +166,15 @@ fn eval_split(
         let yaw = std::f32::consts::TAU * scenes::rng::uniform(s, &[10]);
         let t = glam::Vec3::new(0.4 * scenes::rng::uniform(s, &[11]) - 0.2, 0.4 * scenes::rng::uniform(s, &[12]) - 0.2, 0.0);
         let obj = synthetic_observation(shape, Pose::from_yaw(yaw, t), view, s)?;
-        figs[0].add(&compare_surfaces(&obj.observation.cloud.points, &obj.truth, &taus)?, 0.0);
+        figs[0].add(&obj.compare(&obj.observation.cloud.points, &taus)?, 0.0);
         let t0 = Instant::now();
         let mean = mean_shape(prior, &obj.observation, &cfg.grid)?;
         let mean_s = t0.elapsed().as_secs_f64();
-        figs[1].add(&compare_surfaces(&mean.cloud.points, &obj.truth, &taus)?, mean_s);
+        figs[1].add(&obj.compare(&mean.cloud.points, &taus)?, mean_s);
         let t1 = Instant::now();
         let done = complete(prior, &obj.observation, cfg)?;
         let done_s = t1.elapsed().as_secs_f64();
-        let c = compare_surfaces(&done.cloud.points, &obj.truth, &taus)?;
+        let c = obj.compare(&done.cloud.points, &taus)?;
         eprintln!(
             "  object {i}: completed chamfer {:.2} mm, F@5mm {:.3}, {:.2} s ({} points)",
             1e3 * c.chamfer(),

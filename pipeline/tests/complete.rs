@@ -3,7 +3,7 @@
 use glam::{Quat, Vec2, Vec3};
 use pipeline::PointCloud;
 use pipeline::complete::decoder::DecoderConfig;
-use pipeline::complete::evaluate::{PartialViewConfig, compare_surfaces, synthetic_observation};
+use pipeline::complete::evaluate::{PartialViewConfig, compare_surfaces, compare_to_surface, synthetic_observation};
 use pipeline::complete::prior::fnv1a64;
 use pipeline::complete::sdf::{MeshSdf, SampleConfig, sample_sdf};
 use pipeline::complete::shapes::ShapeSetConfig;
@@ -119,8 +119,16 @@ fn shipped_prior() -> &'static Prior {
 
 /// The shipped prior with a training shape's own code: the SDF sign at clearly inside and
 /// outside points, and the decoder's surface against the shape's.
+///
+/// Bounds: every "clearly" point is at least 4.5 mm (the smallest handle-tube radius of the
+/// family) from the true surface, so a decoder that reproduces the shape has their sign right;
+/// the handle's centre line is the thinnest solid of a mug and the part the old, underfit prior
+/// (600 Adam steps) got wrong (f ≈ 0 in the tube's core). The surface is extracted on a grid of
+/// h/60 (1.6 mm here), and surface nets put a vertex within the cell the surface crosses, so a
+/// reproduced shape has both mean distances below one cell; 1.6 mm is also under half the
+/// wall's thickness (3.5–5 mm), so a surface that merged or lost the wall's two sides, or the
+/// handle, would not pass.
 #[test]
-#[ignore = "the shipped prior underfits the handle tip of training shape 0 (f = +0.0021 at the tube centre line); retrain with a wider decoder"]
 fn the_prior_reproduces_a_training_shape_and_its_signs() {
     let prior = shipped_prior();
     let shape = prior.config.shapes.training_shapes(prior.config.seed).unwrap().remove(0);
@@ -128,9 +136,11 @@ fn the_prior_reproduces_a_training_shape_and_its_signs() {
     let h = m.height;
     let u = |p: Vec3| UnitFrame::from_object(p, h);
     let z = prior.code(0).unwrap();
-    // Clearly inside: the handle tube's centre line; clearly outside: 2 cm beside the body,
-    // the cavity's centre, 5 mm above the opening (all within the prior's domain box).
-    let inside = [u(Vec3::new(m.radius + m.handle_reach, 0.0, m.handle_centre_z()))];
+    // Clearly inside: the handle tube's centre line where it is clear of the body wall (by 1 mm,
+    // so the point is ≥ handle_radius deep); clearly outside: 2 cm beside the body, the cavity's
+    // centre, 5 mm above the opening (all within the prior's domain box).
+    let inside: Vec<Vec3> = m.handle_centre_line().into_iter().filter(|p| p.x > m.radius + 0.001).map(u).collect();
+    assert!(inside.len() > 20, "{} centre-line points", inside.len());
     let outside = [
         u(Vec3::new(-m.radius - 0.02, 0.0, 0.5 * h)),
         u(Vec3::new(0.0, 0.0, 0.55 * h)),
@@ -138,24 +148,32 @@ fn the_prior_reproduces_a_training_shape_and_its_signs() {
         u(Vec3::new(0.0, -m.radius - 0.02, 0.3 * h)),
     ];
     for (p, f) in inside.iter().zip(eval_points(prior, z, &inside)) {
-        assert!(f < 0.0, "inside point {p} has f = {f}");
+        assert!(f < 0.0, "handle centre-line point {p} (unit-height frame) has f = {f}");
     }
     for (p, f) in outside.iter().zip(eval_points(prior, z, &outside)) {
-        assert!(f > 0.0, "outside point {p} has f = {f}");
+        assert!(f > 0.0, "outside point {p} (unit-height frame) has f = {f}");
     }
     let obs = Observation { cloud: PointCloud::from_points(vec![Vec3::Z]), world_from_object: Pose::IDENTITY, d_max: h };
-    let (cloud, _) = pipeline::complete::completion::surface_for_code(prior, &obs, z, &GridConfig::default()).unwrap();
-    let truth: Vec<Vec3> =
-        MeshSdf::new(&shape.glassware.mesh(), "mug").unwrap().surface_samples(8000, 2).unwrap().iter().map(|s| s.0).collect();
-    let c = compare_surfaces(&cloud.points, &truth, &[0.005]).unwrap();
+    let grid = GridConfig::default();
+    let (cloud, _) = pipeline::complete::completion::surface_for_code(prior, &obs, z, &grid).unwrap();
+    let sdf = MeshSdf::new(&shape.glassware.mesh(), "mug").unwrap();
+    let truth: Vec<Vec3> = sdf.surface_samples(20_000, 2).unwrap().iter().map(|s| s.0).collect();
+    let c = compare_to_surface(&cloud.points, &sdf, &Pose::IDENTITY, &truth, &[0.002, 0.005]).unwrap();
     eprintln!(
-        "training shape 0: Chamfer {:.3} mm ({:.3} + {:.3}), F@5mm {:?}",
-        1e3 * c.chamfer(),
+        "training shape 0: accuracy {:.3} mm, completeness {:.3} mm, F@2mm {:?}, F@5mm {:?}",
         1e3 * c.pred_to_truth,
         1e3 * c.truth_to_pred,
+        c.fscore_at(0.002),
         c.fscore_at(0.005)
     );
-    assert!(c.chamfer() < 0.006, "Chamfer {} mm", 1e3 * c.chamfer());
+    let cell = grid.cell * h;
+    assert!(
+        c.pred_to_truth < cell && c.truth_to_pred < cell,
+        "mean distances {:.3} mm (decoder → truth) and {:.3} mm (truth → decoder) exceed a grid cell, {:.2} mm",
+        1e3 * c.pred_to_truth,
+        1e3 * c.truth_to_pred,
+        1e3 * cell
+    );
 }
 
 #[test]
@@ -281,10 +299,9 @@ fn shipped_prior_completes_held_out_mugs() {
         let obj = synthetic_observation(shape, Pose::from_yaw(0.7 * i as f32, Vec3::new(0.1, 0.05, 0.0)), &view, 20 + i as u64)
             .unwrap();
         let taus = [0.005];
-        let partial = compare_surfaces(&obj.observation.cloud.points, &obj.truth, &taus).unwrap();
-        let mean =
-            compare_surfaces(&mean_shape(prior, &obj.observation, &cfg.grid).unwrap().cloud.points, &obj.truth, &taus).unwrap();
-        let done = compare_surfaces(&complete(prior, &obj.observation, &cfg).unwrap().cloud.points, &obj.truth, &taus).unwrap();
+        let partial = obj.compare(&obj.observation.cloud.points, &taus).unwrap();
+        let mean = obj.compare(&mean_shape(prior, &obj.observation, &cfg.grid).unwrap().cloud.points, &taus).unwrap();
+        let done = obj.compare(&complete(prior, &obj.observation, &cfg).unwrap().cloud.points, &taus).unwrap();
         assert!(
             done.chamfer() < partial.chamfer() && done.chamfer() < mean.chamfer(),
             "{removed}: completed {} mm vs partial {} mm and mean shape {} mm",

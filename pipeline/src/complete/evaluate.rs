@@ -41,12 +41,38 @@ fn nearest_distances(from: &[Vec3], to: &NeighbourIndex) -> Vec<f32> {
     from.par_iter().map(|&p| to.knn(p, 1).first().map_or(f32::INFINITY, |n| n.distance)).collect()
 }
 
-/// Compares predicted points with true points at the F-score thresholds `taus` (m).
+/// Compares predicted points with true points at the F-score thresholds `taus` (m). Both
+/// directions are nearest-point distances, so each carries a floor of about half the other set's
+/// point spacing; [`SyntheticObject::compare`] measures accuracy exactly instead.
 pub fn compare_surfaces(pred: &[Vec3], truth: &[Vec3], taus: &[f32]) -> Result<SurfaceComparison> {
     if pred.is_empty() || truth.is_empty() {
         return Err(PipelineError::invalid("surface comparison", "both point sets must be non-empty"));
     }
     let d_pt = nearest_distances(pred, &NeighbourIndex::build(truth)?);
+    comparison_from_distances(d_pt, truth, pred, taus)
+}
+
+/// Compares predicted points with a true surface given exactly by its signed distance `sdf`
+/// (object frame, m) placed by `world_from_object`, and sampled as `truth` (world, m): accuracy is
+/// each predicted point's exact distance to the true surface, completeness each true sample's
+/// distance to the nearest predicted point.
+pub fn compare_to_surface(
+    pred: &[Vec3],
+    sdf: &MeshSdf,
+    world_from_object: &Pose,
+    truth: &[Vec3],
+    taus: &[f32],
+) -> Result<SurfaceComparison> {
+    if pred.is_empty() || truth.is_empty() {
+        return Err(PipelineError::invalid("surface comparison", "both point sets must be non-empty"));
+    }
+    let object_from_world = world_from_object.inverse();
+    let d_pt = pred.par_iter().map(|&p| sdf.distance(object_from_world.transform_point(p)).abs()).collect();
+    comparison_from_distances(d_pt, truth, pred, taus)
+}
+
+/// Means and F-scores from the predicted→true distances `d_pt` and the true points.
+fn comparison_from_distances(d_pt: Vec<f32>, truth: &[Vec3], pred: &[Vec3], taus: &[f32]) -> Result<SurfaceComparison> {
     let d_tp = nearest_distances(truth, &NeighbourIndex::build(pred)?);
     let mean = |d: &[f32]| (d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64) as f32;
     let frac = |d: &[f32], tau: f32| d.iter().filter(|&&v| v <= tau).count() as f32 / d.len() as f32;
@@ -85,13 +111,23 @@ impl Default for PartialViewConfig {
 }
 
 /// A synthetic observation of a known shape and its true surface points.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SyntheticObject {
     /// What completion gets: the partial cloud (world), the true pose and d_max measured from the
     /// partial cloud as the highest point above the desk (z = 0).
     pub observation: Observation,
     /// The whole true surface, world frame, m.
     pub truth: Vec<Vec3>,
+    /// The true shape's exact signed distance, object frame, m.
+    pub sdf: MeshSdf,
+}
+
+impl SyntheticObject {
+    /// Compares predicted points (world, m) with the true surface: exact accuracy, completeness
+    /// against [`truth`](Self::truth) (see [`compare_to_surface`]).
+    pub fn compare(&self, pred: &[Vec3], taus: &[f32]) -> Result<SurfaceComparison> {
+        compare_to_surface(pred, &self.sdf, &self.observation.world_from_object, &self.truth, taus)
+    }
 }
 
 /// Samples `shape` (real size) placed by `world_from_object`, removes part of it and measures
@@ -133,6 +169,7 @@ pub fn synthetic_observation(
     Ok(SyntheticObject {
         observation: Observation { cloud: PointCloud::from_points(points), world_from_object, d_max },
         truth: truth.iter().map(|(p, _)| world_from_object.transform_point(*p)).collect(),
+        sdf,
     })
 }
 
@@ -146,6 +183,32 @@ mod tests {
         let c = compare_surfaces(&pts, &pts, &[0.002]).unwrap();
         assert_eq!(c.chamfer(), 0.0);
         assert_eq!(c.fscore_at(0.002), Some(1.0));
+    }
+
+    #[test]
+    fn exact_accuracy_is_the_distance_to_the_true_surface() {
+        let cup =
+            scenes::glassware::CylindricalCup { radius_bottom: 0.04, radius_top: 0.04, height: 0.1, wall: 0.004, base: 0.008 };
+        let shape = PriorShape { glassware: scenes::Glassware::CylindricalCup(cup), seed: 0 };
+        let pose = Pose::from_yaw(0.4, Vec3::new(0.2, -0.1, 0.0));
+        let view = PartialViewConfig { points: 500, truth_points: 4000, removed_fraction: 0.0, ..Default::default() };
+        let obj = synthetic_observation(&shape, pose, &view, 3).unwrap();
+        // The observed points lie on the surface: exact accuracy ~0 (float error only), while the
+        // sampled comparison has the truth samples' spacing as its floor.
+        let exact = obj.compare(&obj.observation.cloud.points, &[0.001]).unwrap();
+        let sampled = compare_surfaces(&obj.observation.cloud.points, &obj.truth, &[0.001]).unwrap();
+        assert!(exact.pred_to_truth < 1e-5, "{}", exact.pred_to_truth);
+        assert!(sampled.pred_to_truth > 10.0 * exact.pred_to_truth.max(1e-6));
+        assert_eq!(exact.truth_to_pred, sampled.truth_to_pred);
+        // Points 3 mm outside the outer wall (radially) are 3 mm away.
+        let off: Vec<Vec3> = (0..50)
+            .map(|i| {
+                let a = i as f32 * 0.1;
+                pose.transform_point(Vec3::new(0.043 * a.cos(), 0.043 * a.sin(), 0.05))
+            })
+            .collect();
+        let c = obj.compare(&off, &[0.002, 0.005]).unwrap();
+        assert!((c.pred_to_truth - 0.003).abs() < 5e-5, "{}", c.pred_to_truth);
     }
 
     #[test]
