@@ -46,6 +46,12 @@ enum PriorCommand {
         /// Family of the test shapes.
         #[arg(long, default_value = "mug")]
         family: String,
+        /// Surface points drawn per object before the removal.
+        #[arg(long, default_value_t = PartialViewConfig::default().points)]
+        points: usize,
+        /// Standard deviation of Gaussian noise added to each observed coordinate, m.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f32,
         /// Also write the figures as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -56,8 +62,9 @@ enum PriorCommand {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         PriorCommand::Train { config, out } => train(&config, out),
-        PriorCommand::Eval { prior, count, removed, seed, family, json } => {
-            eval(&prior, count, removed, seed, &family, json.as_deref())
+        PriorCommand::Eval { prior, count, removed, seed, family, points, noise, json } => {
+            let view = PartialViewConfig { removed_fraction: removed, points, noise_std: noise, ..Default::default() };
+            eval(&prior, count, &view, seed, &family, json.as_deref())
         }
     }
 }
@@ -187,9 +194,16 @@ fn eval_split(
     Ok(figs.map(|f| f.mean()))
 }
 
-fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, json: Option<&Path>) -> anyhow::Result<()> {
+fn eval(
+    prior_path: &Path,
+    count: usize,
+    view: &PartialViewConfig,
+    seed: u64,
+    family: &str,
+    json: Option<&Path>,
+) -> anyhow::Result<()> {
     let prior = Prior::load(prior_path)?;
-    let view = PartialViewConfig { removed_fraction: removed, ..Default::default() };
+    let removed = view.removed_fraction;
     let cfg = CompletionConfig::default();
     let shapes_cfg = &prior.config.shapes;
     let splits = [
@@ -202,8 +216,14 @@ fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, 
         "split", "method", "acc mm", "comp mm", "CD mm", "F@2mm", "F@5mm", "s/obj"
     );
     for (name, shapes) in &splits {
-        eprintln!("{name}: {} {family}s, {:.0} % removed", shapes.len(), 100.0 * removed);
-        let figs = eval_split(&prior, shapes, &view, &cfg, scenes::rng::hash(seed, &[name.len() as u64]))?;
+        eprintln!(
+            "{name}: {} {family}s, {:.0} % of {} points removed, noise σ {:.1} mm",
+            shapes.len(),
+            100.0 * removed,
+            view.points,
+            1e3 * view.noise_std
+        );
+        let figs = eval_split(&prior, shapes, view, &cfg, scenes::rng::hash(seed, &[name.len() as u64]))?;
         let mut split = serde_json::Map::new();
         for (method, f) in ["partial", "mean_shape", "completed"].iter().zip(&figs) {
             println!(
@@ -225,7 +245,7 @@ fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, 
         let doc = serde_json::json!({
             "prior": prior_path.display().to_string(),
             "family": family,
-            "removed_fraction": removed,
+            "view": view,
             "seed": seed,
             "threads": rayon::current_num_threads(),
             "completion": cfg,
