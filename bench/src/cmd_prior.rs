@@ -3,7 +3,7 @@
 //! mean shape.
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, compare_surfaces, synthetic_observation};
+use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, synthetic_observation};
 use pipeline::complete::shapes::PriorShape;
 use pipeline::complete::{CompletionConfig, Prior, PriorConfig, complete, mean_shape, train_prior, training_set};
 use scenes::Pose;
@@ -46,6 +46,12 @@ enum PriorCommand {
         /// Family of the test shapes.
         #[arg(long, default_value = "mug")]
         family: String,
+        /// Surface points drawn per object before the removal.
+        #[arg(long, default_value_t = PartialViewConfig::default().points)]
+        points: usize,
+        /// Standard deviation of Gaussian noise added to each observed coordinate, m.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f32,
         /// Also write the figures as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -56,8 +62,9 @@ enum PriorCommand {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         PriorCommand::Train { config, out } => train(&config, out),
-        PriorCommand::Eval { prior, count, removed, seed, family, json } => {
-            eval(&prior, count, removed, seed, &family, json.as_deref())
+        PriorCommand::Eval { prior, count, removed, seed, family, points, noise, json } => {
+            let view = PartialViewConfig { removed_fraction: removed, points, noise_std: noise, ..Default::default() };
+            eval(&prior, count, &view, seed, &family, json.as_deref())
         }
     }
 }
@@ -166,15 +173,15 @@ fn eval_split(
         let yaw = std::f32::consts::TAU * scenes::rng::uniform(s, &[10]);
         let t = glam::Vec3::new(0.4 * scenes::rng::uniform(s, &[11]) - 0.2, 0.4 * scenes::rng::uniform(s, &[12]) - 0.2, 0.0);
         let obj = synthetic_observation(shape, Pose::from_yaw(yaw, t), view, s)?;
-        figs[0].add(&compare_surfaces(&obj.observation.cloud.points, &obj.truth, &taus)?, 0.0);
+        figs[0].add(&obj.compare(&obj.observation.cloud.points, &taus)?, 0.0);
         let t0 = Instant::now();
         let mean = mean_shape(prior, &obj.observation, &cfg.grid)?;
         let mean_s = t0.elapsed().as_secs_f64();
-        figs[1].add(&compare_surfaces(&mean.cloud.points, &obj.truth, &taus)?, mean_s);
+        figs[1].add(&obj.compare(&mean.cloud.points, &taus)?, mean_s);
         let t1 = Instant::now();
         let done = complete(prior, &obj.observation, cfg)?;
         let done_s = t1.elapsed().as_secs_f64();
-        let c = compare_surfaces(&done.cloud.points, &obj.truth, &taus)?;
+        let c = obj.compare(&done.cloud.points, &taus)?;
         eprintln!(
             "  object {i}: completed chamfer {:.2} mm, F@5mm {:.3}, {:.2} s ({} points)",
             1e3 * c.chamfer(),
@@ -187,9 +194,16 @@ fn eval_split(
     Ok(figs.map(|f| f.mean()))
 }
 
-fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, json: Option<&Path>) -> anyhow::Result<()> {
+fn eval(
+    prior_path: &Path,
+    count: usize,
+    view: &PartialViewConfig,
+    seed: u64,
+    family: &str,
+    json: Option<&Path>,
+) -> anyhow::Result<()> {
     let prior = Prior::load(prior_path)?;
-    let view = PartialViewConfig { removed_fraction: removed, ..Default::default() };
+    let removed = view.removed_fraction;
     let cfg = CompletionConfig::default();
     let shapes_cfg = &prior.config.shapes;
     let splits = [
@@ -202,8 +216,14 @@ fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, 
         "split", "method", "acc mm", "comp mm", "CD mm", "F@2mm", "F@5mm", "s/obj"
     );
     for (name, shapes) in &splits {
-        eprintln!("{name}: {} {family}s, {:.0} % removed", shapes.len(), 100.0 * removed);
-        let figs = eval_split(&prior, shapes, &view, &cfg, scenes::rng::hash(seed, &[name.len() as u64]))?;
+        eprintln!(
+            "{name}: {} {family}s, {:.0} % of {} points removed, noise σ {:.1} mm",
+            shapes.len(),
+            100.0 * removed,
+            view.points,
+            1e3 * view.noise_std
+        );
+        let figs = eval_split(&prior, shapes, view, &cfg, scenes::rng::hash(seed, &[name.len() as u64]))?;
         let mut split = serde_json::Map::new();
         for (method, f) in ["partial", "mean_shape", "completed"].iter().zip(&figs) {
             println!(
@@ -225,7 +245,7 @@ fn eval(prior_path: &Path, count: usize, removed: f32, seed: u64, family: &str, 
         let doc = serde_json::json!({
             "prior": prior_path.display().to_string(),
             "family": family,
-            "removed_fraction": removed,
+            "view": view,
             "seed": seed,
             "threads": rayon::current_num_threads(),
             "completion": cfg,
