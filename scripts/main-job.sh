@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The main job: until the benchmark lands, path-trace the default scene (60-view panoramic rig and
-# the top-down camera) with full ground truth into out/default (or the folder given).
+# The main job: the benchmark on its default config (bench/configs/default.toml) into out/default
+# (or the folder given): every method on the default scene, executed in the twin, scored against
+# the truth; results.json, report.md and report.html in the output folder. A rerun resumes from
+# the finished stages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/fetch-mujoco.sh
+bash scripts/setup.sh
 out="${1:-out/default}"
-cargo run --release --locked -p bench -- render --scene default --out "$out" --rig all
+cargo run --release --locked -p bench -- bench run --config bench/configs/default.toml --out "$out"

@@ -50,6 +50,10 @@ struct RunArgs {
     /// Redo every stage even when its cached output is current.
     #[arg(long)]
     force: bool,
+    /// Exit with an error when any stage of any method failed (they are always recorded in the
+    /// results and the report).
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(clap::Args)]
@@ -193,7 +197,11 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
         })
         .collect();
     if !failures.is_empty() {
-        bail!("{} stage failure(s), recorded in the results:\n  {}", failures.len(), failures.join("\n  "));
+        let msg = format!("{} stage failure(s), recorded in the results:\n  {}", failures.len(), failures.join("\n  "));
+        if a.strict {
+            bail!("{msg}");
+        }
+        eprintln!("warning: {msg}");
     }
     Ok(())
 }

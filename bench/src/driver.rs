@@ -392,7 +392,10 @@ fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::R
     let surfaces = reference_surfaces(scene);
     let mut points = Vec::new();
     for (s, name) in n.sigma_sweep.iter().zip(&sigmas) {
-        let cloud = read_ply(&job.dir.join(format!("nerf_sweep/sigma_{name}.ply")))?;
+        let raw = read_ply(&job.dir.join(format!("nerf_sweep/sigma_{name}.ply")))?;
+        // Scored as the methods' clouds are: after the same voxel down-sampling.
+        let voxel = job.config.cloud.voxel_m;
+        let cloud = if voxel > 0.0 { raw.voxel_down_sample(voxel)?.0 } else { raw };
         let labels = attribute(&cloud.points, &surfaces)?;
         let mut per_kind: BTreeMap<String, Vec<f64>> = BTreeMap::new();
         for (i, o) in scene.objects.iter().enumerate() {
@@ -429,8 +432,8 @@ fn run_method(
         Some(Err(e)) => bail!("{e}"),
         None => bail!("no cloud stage ran for method `{}`", m.name()),
     };
-    let config = job.config;
     // `nerf+prior` preprocesses and segments the NeRF cloud as `nerf` does (the same stage folders).
+    let config = job.config;
     let owner = method_dir(if m == Method::NerfPrior { Method::Nerf } else { m });
     let voxel = config.cloud.voxel_m;
     let cloud_name = format!("methods/{owner}/cloud");
@@ -442,10 +445,39 @@ fn run_method(
         Ok(())
     })?;
     let cloud_path = job.dir.join(&cloud_name).join("cloud.ply");
+    let surfaces = reference_surfaces(&shared.scene);
+    match method_stages(job, shared, m, stage_s, &cloud_name, &cloud_path, &cloud_key, &surfaces) {
+        Ok(r) => Ok(r),
+        // The cloud itself is scored even when a later stage fails on it.
+        Err(e) => {
+            let cloud = read_ply(&cloud_path)?;
+            let unmatched = MatchFile { objects: vec![(None, None, false); shared.scene.objects.len()], spurious: 0 };
+            let mut r = evaluate_method(m, &shared.scene, &surfaces, &cloud, &unmatched, None, &[], job.config.grasp.top_k)?;
+            r.error = Some(format!("{e:#}"));
+            Ok(r)
+        }
+    }
+}
+
+/// The stages of method `m` after its cloud (segmentation, completion, match, grasp, twin) and
+/// the evaluation.
+#[allow(clippy::too_many_arguments)]
+fn method_stages(
+    job: &mut SceneJob,
+    shared: &Shared,
+    m: Method,
+    stage_s: &mut BTreeMap<String, f64>,
+    cloud_name: &str,
+    cloud_path: &Path,
+    cloud_key: &str,
+    surfaces: &[Vec<Vec3>],
+) -> anyhow::Result<MethodResult> {
+    let config = job.config;
+    let owner = method_dir(if m == Method::NerfPrior { Method::Nerf } else { m });
     let seg_name = format!("methods/{owner}/segment");
     let cp = path_arg(&cloud_path)?;
     let seg_key =
-        job.command(&seg_name, &cloud_key, &args(&["segment", "--cloud", &cp, "--out", "{dir}", "--seed", &job_seed(shared)]))?;
+        job.command(&seg_name, cloud_key, &args(&["segment", "--cloud", &cp, "--out", "{dir}", "--seed", &job_seed(shared)]))?;
     let seg_dir = job.dir.join(&seg_name);
     let base = format!("methods/{}", method_dir(m));
     let (grasp_cloud, completed_key, completed) = if m == Method::NerfPrior {
@@ -473,23 +505,22 @@ fn run_method(
         let dir = job.dir.join(&name);
         (dir.join("scene.ply"), key, completed_objects(&dir)?)
     } else {
-        (cloud_path.clone(), seg_key.clone(), HashMap::new())
+        (cloud_path.to_path_buf(), seg_key.clone(), HashMap::new())
     };
     let time = |job: &SceneJob, name: &str, stage_s: &mut BTreeMap<String, f64>| {
         if let Some(s) = job.stage_s.get(name) {
             stage_s.insert(name.rsplit('/').next().unwrap_or(name).to_string(), *s);
         }
     };
-    time(job, &cloud_name, stage_s);
+    time(job, cloud_name, stage_s);
     time(job, &seg_name, stage_s);
     time(job, &format!("{base}/complete"), stage_s);
 
     let scene = &shared.scene;
-    let surfaces = reference_surfaces(scene);
     let match_name = format!("{base}/match");
     let match_key = job.stage(&match_name, &format!("{completed_key}|{}", shared.scene_key), |dir| {
-        let segmented = read_ply(&cloud_path)?;
-        let file = match_segments(scene, &segmented, &surfaces, &seg_dir, &completed, dir)?;
+        let segmented = read_ply(cloud_path)?;
+        let file = match_segments(scene, &segmented, surfaces, &seg_dir, &completed, dir)?;
         scenes::mesh::write_atomic(&dir.join("match.json"), serde_json::to_string_pretty(&file)?.as_bytes())?;
         Ok(())
     })?;
@@ -549,7 +580,7 @@ fn run_method(
         }
     }
     let grasp_points = read_ply(&grasp_cloud)?;
-    evaluate_method(m, scene, &surfaces, &grasp_points, &matched, grasp_eval.as_ref(), &outcomes, config.grasp.top_k)
+    evaluate_method(m, scene, surfaces, &grasp_points, &matched, grasp_eval.as_ref(), &outcomes, config.grasp.top_k)
 }
 
 fn job_seed(shared: &Shared) -> String {
