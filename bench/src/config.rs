@@ -83,6 +83,9 @@ impl Default for GraspBudget {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NerfBudget {
+    /// Training steps; when given, `budget_s` is not used and the run is deterministic (a time
+    /// budget trains as many steps as the machine manages).
+    pub steps: Option<u64>,
     /// Training time budget, s (training only).
     pub budget_s: f64,
     /// Hold out every k-th panoramic view for the PSNR/SSIM/depth figures.
@@ -101,7 +104,15 @@ pub struct NerfBudget {
 }
 impl Default for NerfBudget {
     fn default() -> Self {
-        NerfBudget { budget_s: 240.0, holdout_every: 8, sigma: 10.0, resolution: 256, sigma_sweep: Vec::new(), model: None }
+        NerfBudget {
+            steps: None,
+            budget_s: 240.0,
+            holdout_every: 8,
+            sigma: 10.0,
+            resolution: 256,
+            sigma_sweep: Vec::new(),
+            model: None,
+        }
     }
 }
 
@@ -253,6 +264,9 @@ impl BenchConfig {
         if let Some(m) = &n.model {
             serde_json::from_value::<pipeline::nerf::NerfConfig>(m.clone())
                 .context("`nerf.model` is not a NeRF configuration")?;
+        }
+        if n.steps == Some(0) {
+            bail!("`nerf.steps` must be at least 1");
         }
         if !(16..=1024).contains(&n.resolution) {
             bail!("`nerf.resolution` = {} must be within [16, 1024]", n.resolution);

@@ -46,6 +46,9 @@ const TOP_DOWN_SPP: u32 = 16;
 /// Margin of the truth cloud's desk patch around the objects, m.
 const TRUTH_DESK_MARGIN_M: f32 = 0.08;
 
+/// A target that ends farther than this above or below its start (m) was thrown by a contact
+/// instability of the simulation, not lifted or dropped: flagged as `unstable`.
+const UNSTABLE_LIFT_M: f64 = 0.5;
 /// Mixed into the scene seed for the `truth` method's surface sample.
 const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
 
@@ -247,13 +250,15 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             &transforms,
             "--out",
             "{dir}/train",
-            "--budget-s",
-            &n.budget_s.to_string(),
             "--holdout-every",
             &n.holdout_every.to_string(),
             "--seed",
             &scene.seed.to_string(),
         ]);
+        match n.steps {
+            Some(steps) => train.extend(args(&["--steps", &steps.to_string()])),
+            None => train.extend(args(&["--budget-s", &n.budget_s.to_string()])),
+        }
         if !glass.is_empty() {
             train.extend(args(&["--glass-ids", &glass.join(",")]));
         }
@@ -761,6 +766,7 @@ fn evaluate_method(
             }
         }
         execution.no_grasp = top_k.saturating_sub(trials.len());
+        execution.unstable = trials.iter().filter(|t| t.lift_height.abs() > UNSTABLE_LIFT_M).count();
         objects.push(ObjectResult {
             object_id: o.id,
             kind: o.shape.kind().to_string(),

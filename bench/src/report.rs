@@ -88,7 +88,7 @@ fn blocks(r: &Results) -> Vec<Block> {
     });
 
     b.push(Block::Heading(2, "Table II: grasp execution in the twin".into()));
-    b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
+    b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`; `unstable` counts the attempts (within the outcome columns) whose target the simulation threw more than 0.5 m, a contact instability whose outcome is not to be trusted. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
     let mut rows = Vec::new();
     for &m in &r.config.methods {
         for k in rows_of(r, m) {
@@ -108,14 +108,27 @@ fn blocks(r: &Results) -> Vec<Block> {
                 e.empty.to_string(),
                 e.slipped.to_string(),
                 e.no_grasp.to_string(),
+                e.unstable.to_string(),
                 paper,
             ]);
         }
     }
     b.push(Block::Table {
-        head: ["method", "kind", "attempts", "success", "unreachable", "collision", "empty", "slipped", "no grasp", "paper"]
-            .map(String::from)
-            .to_vec(),
+        head: [
+            "method",
+            "kind",
+            "attempts",
+            "success",
+            "unreachable",
+            "collision",
+            "empty",
+            "slipped",
+            "no grasp",
+            "unstable",
+            "paper",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     });
     b.push(Block::Images(vec![("Twin success per object kind and method".into(), PathBuf::from("figures/success.svg"))]));

@@ -202,6 +202,10 @@ pub struct Execution {
     pub slipped: usize,
     /// Attempts without a predicted grasp.
     pub no_grasp: usize,
+    /// Of the simulated attempts, those whose target ended more than 0.5 m above or below its
+    /// start: a contact instability of the simulation (counted in their outcome above, but not
+    /// to be trusted).
+    pub unstable: usize,
 }
 
 impl Execution {
@@ -213,6 +217,7 @@ impl Execution {
         self.empty += o.empty;
         self.slipped += o.slipped;
         self.no_grasp += o.no_grasp;
+        self.unstable += o.unstable;
     }
     /// Share of attempts that succeeded (None without attempts).
     pub fn success_rate(&self) -> Option<f64> {
