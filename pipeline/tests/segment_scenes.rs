@@ -12,7 +12,15 @@ use segment_support::{SynthConfig, iou_per_object, synthesize};
 use std::f32::consts::TAU;
 
 fn object_spec(kind: &str, position: [f32; 2], yaw_deg: f32) -> ObjectSpec {
-    ObjectSpec { kind: kind.into(), count: 1, ior: None, absorption: None, position: Some(position), yaw_deg: Some(yaw_deg) }
+    ObjectSpec {
+        kind: kind.into(),
+        count: 1,
+        ior: None,
+        absorption: None,
+        position: Some(position),
+        yaw_deg: Some(yaw_deg),
+        liquid: None,
+    }
 }
 
 fn default_scene() -> ResolvedScene {

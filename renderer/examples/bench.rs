@@ -46,6 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 shape: Shape::Glass { glass: cup },
                 material: Material::glass(1.5),
                 world_from_object: Pose::IDENTITY,
+                liquid: None,
             }];
             r.lights = vec![AreaLight::facing_down(Vec3::new(0.1, -0.1, 0.8), 0.3, 0.3, [12.0; 3])];
             let cam = Camera::look_at("ref", 320, 240, 0.7, Vec3::new(0.0, -0.35, 0.22), Vec3::new(0.0, 0.0, 0.05));

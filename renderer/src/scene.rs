@@ -142,14 +142,23 @@ impl RenderScene {
     }
 
     /// The scene of a resolved scene: the desk (instance id 0, top at −[`DESK_CONTACT_GAP`]) and
-    /// every object under its own id, its lights and environment (reading an EXR map).
+    /// every object under its own id (with its liquid, if any, as a second instance of the same
+    /// id), its lights and environment (reading an EXR map).
     pub fn from_resolved(scene: &ResolvedScene) -> Result<Self> {
         let mut desk = scene.desk.mesh();
         for p in &mut desk.positions {
             p.z -= DESK_CONTACT_GAP;
         }
         let mut instances = vec![Instance { id: 0, mesh: desk, material: scene.desk.material() }];
-        instances.extend(scene.objects.iter().map(|o| Instance { id: o.id, mesh: o.world_mesh(), material: o.material.clone() }));
+        for o in &scene.objects {
+            instances.push(Instance { id: o.id, mesh: o.world_mesh(), material: o.material.clone() });
+            // A liquid is its own dielectric instance under the glass's object id (masks show the
+            // object); its higher priority makes the nested-dielectric stack see the glass–liquid
+            // and liquid–air interfaces.
+            if let (Some(mesh), Some(l)) = (o.liquid_mesh(), &o.liquid) {
+                instances.push(Instance { id: o.id, mesh: mesh.transformed(&o.world_from_object), material: l.material() });
+            }
+        }
         RenderScene::new(instances, &scene.lights, EnvironmentLight::from_environment(&scene.environment)?)
     }
 

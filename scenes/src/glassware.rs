@@ -13,6 +13,9 @@ pub const SMOOTH_SEGMENTS: u32 = 96;
 pub const HANDLE_SIDES: u32 = 24;
 /// Steps along a mug handle's centre line.
 pub const HANDLE_STEPS: usize = 40;
+/// Fraction of the wall (or base) thickness by which a liquid volume overlaps into the glass
+/// (see [`Glassware::liquid_mesh`]).
+pub const LIQUID_WALL_OVERLAP: f32 = 0.4;
 
 /// A straight or tapered tumbler. Radii are outer radii; `wall` is the radial wall thickness.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -365,6 +368,72 @@ impl Glassware {
         }
     }
 
+    /// Height range `[bottom, rim]` of the inner cavity above the base (object frame, m): the
+    /// top of the base (cups, mug) or the bottom of the bowl's inside (wine glass), and the rim.
+    pub fn cavity(&self) -> [f32; 2] {
+        match *self {
+            Glassware::CylindricalCup(c) => [c.base, c.height],
+            Glassware::PrismaticCup(c) => [c.base, c.height],
+            Glassware::Mug(m) => [m.base, m.height],
+            Glassware::WineGlass(w) => [w.bowl_start() + w.bowl_bottom(), w.bowl_start() + w.bowl_height],
+        }
+    }
+
+    /// Height (object frame, m) of a liquid surface filling `fraction` ∈ [0, 1] of the cavity's height.
+    pub fn fill_level(&self, fraction: f32) -> f32 {
+        let [lo, hi] = self.cavity();
+        lo + fraction * (hi - lo)
+    }
+
+    /// How far (m) a liquid volume reaches into the glass beyond the cavity: [`LIQUID_WALL_OVERLAP`]
+    /// of the wall (or base) thickness.
+    pub fn liquid_overlap(&self) -> f32 {
+        match *self {
+            Glassware::CylindricalCup(c) => LIQUID_WALL_OVERLAP * c.wall.min(c.base),
+            Glassware::PrismaticCup(c) => LIQUID_WALL_OVERLAP * c.wall.min(c.base),
+            Glassware::Mug(m) => LIQUID_WALL_OVERLAP * m.wall.min(m.base),
+            Glassware::WineGlass(w) => LIQUID_WALL_OVERLAP * w.wall,
+        }
+    }
+
+    /// Closed, outward mesh (object frame, m) of a liquid filling the cavity from its bottom up to
+    /// the free surface at height `level` (clamped into the cavity). The volume reaches
+    /// [`Glassware::liquid_overlap`] into the glass's inner wall and base, so that with a higher
+    /// nesting priority than the glass the renderer sees one glass–liquid interface (the liquid's
+    /// side and bottom, inside the glass) and one liquid–air interface (the flat top), and no air
+    /// gap between glass and liquid.
+    pub fn liquid_mesh(&self, level: f32) -> TriMesh {
+        let [lo, hi] = self.cavity();
+        let level = level.clamp(lo + 1e-4, hi);
+        let ov = self.liquid_overlap();
+        let cup = |rb: f32, rt: f32, h: f32, wall_r: f32, ov_r: f32, az: Azimuth| {
+            let r_in = |z: f32| rb + (rt - rb) * z / h - wall_r + ov_r;
+            let z0 = lo - ov;
+            revolve(&[Vec2::new(0.0, z0), Vec2::new(r_in(z0), z0), Vec2::new(r_in(level), level), Vec2::new(0.0, level)], az)
+        };
+        match *self {
+            Glassware::CylindricalCup(c) => {
+                cup(c.radius_bottom, c.radius_top, c.height, c.wall, ov, Azimuth::Smooth(SMOOTH_SEGMENTS))
+            }
+            Glassware::PrismaticCup(c) => {
+                let sec = 1.0 / (std::f32::consts::PI / c.sides as f32).cos();
+                cup(c.radius_bottom, c.radius_top, c.height, c.wall * sec, ov * sec, Azimuth::Faceted(c.sides))
+            }
+            Glassware::Mug(m) => cup(m.radius, m.radius, m.height, m.wall, ov, Azimuth::Smooth(SMOOTH_SEGMENTS)),
+            Glassware::WineGlass(w) => {
+                let n = 48;
+                let mut p = vec![Vec2::new(0.0, lo - ov)];
+                for i in 0..=n {
+                    let s = i as f32 / n as f32;
+                    let z = lo + (level - lo) * s * s;
+                    p.push(Vec2::new(w.inner_radius(z) + ov, z));
+                }
+                p.push(Vec2::new(0.0, level));
+                revolve(&p, Azimuth::Smooth(SMOOTH_SEGMENTS))
+            }
+        }
+    }
+
     /// Radius of a vertical cylinder about the object's z axis that contains the object, m.
     pub fn bounding_radius(&self) -> f32 {
         match *self {
@@ -399,6 +468,31 @@ mod tests {
             mesh.check_closed_oriented(g.family()).unwrap();
             let (v, a) = (mesh.volume(), g.analytic_volume());
             assert!(((v - a) / a).abs() < 0.01, "{}: mesh volume {v} vs analytic {a}", g.family());
+        }
+    }
+
+    #[test]
+    fn liquid_fills_the_cavity_up_to_its_level_and_is_watertight() {
+        for g in samples() {
+            let [lo, hi] = g.cavity();
+            assert!(lo > 0.0 && hi > lo, "{}", g.family());
+            let level = g.fill_level(0.6);
+            let liquid = g.liquid_mesh(level);
+            liquid.check_closed_oriented("liquid").unwrap();
+            let (bmin, bmax) = liquid.bounds().unwrap();
+            assert!((bmax.z - level).abs() < 1e-6 && (bmin.z - (lo - g.liquid_overlap())).abs() < 1e-6, "{}", g.family());
+            // Straight mug: a cylinder of radius (R − wall + overlap) from (base − overlap) to the level.
+            if let Glassware::Mug(m) = g {
+                let ov = g.liquid_overlap() as f64;
+                let r = m.radius as f64 - m.wall as f64 + ov;
+                let expect = PI * r * r * (level as f64 - m.base as f64 + ov);
+                let v = liquid.volume();
+                assert!(((v - expect) / expect).abs() < 0.002, "mug liquid volume {v} vs {expect}");
+            }
+            // The liquid stays inside the glass's outer surface: below the rim, within its radius.
+            assert!(bmax.z < g.height());
+            let r_max = liquid.positions.iter().map(|p| p.truncate().length()).fold(0.0f32, f32::max);
+            assert!(r_max < g.bounding_radius(), "{}: liquid radius {r_max}", g.family());
         }
     }
 

@@ -39,6 +39,25 @@ impl AreaLight {
     }
 }
 
+/// White point of [`blackbody_rgb`], K (CIE D65's correlated colour temperature).
+pub const WHITE_POINT_K: f32 = 6504.0;
+
+/// Linear RGB colour of a black body at `kelvin`, white-balanced to [`WHITE_POINT_K`] (which maps
+/// to (1, 1, 1)) and scaled to Rec. 709 luminance 1. Planck's law is evaluated at one
+/// representative wavelength per channel (R 610 nm, G 550 nm, B 465 nm): a light-colour
+/// approximation (warm below the white point, blue above), not a colorimetric conversion.
+pub fn blackbody_rgb(kelvin: f32) -> [f32; 3] {
+    const C2: f64 = 0.014_387_77; // second radiation constant h c / k, m K
+    let planck = |lambda_nm: f64, t: f64| {
+        let l = lambda_nm * 1e-9;
+        1.0 / (l.powi(5) * ((C2 / (l * t)).exp() - 1.0))
+    };
+    let t = (kelvin as f64).max(100.0);
+    let c = [610.0, 550.0, 465.0].map(|l| planck(l, t) / planck(l, WHITE_POINT_K as f64));
+    let y = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    c.map(|v| (v / y) as f32)
+}
+
 /// Radiance arriving from infinitely far away in every direction not blocked by geometry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
@@ -86,6 +105,25 @@ impl Environment {
                 Some(base * (1.0 + 3.0 * lobe(w1) + 1.5 * lobe(w2)))
             }
             Environment::Map { .. } => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn blackbody_is_white_at_the_white_point_warm_below_and_blue_above() {
+        let lum = |c: [f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+        for c in blackbody_rgb(WHITE_POINT_K) {
+            assert!((c - 1.0).abs() < 1e-5);
+        }
+        let warm = blackbody_rgb(2700.0);
+        let cold = blackbody_rgb(10_000.0);
+        assert!(warm[0] > warm[1] && warm[1] > warm[2], "{warm:?}");
+        assert!(cold[2] > cold[1] && cold[1] > cold[0], "{cold:?}");
+        for c in [warm, cold] {
+            assert!((lum(c) - 1.0).abs() < 1e-5);
         }
     }
 }

@@ -103,6 +103,33 @@ pub fn box_mesh(centre: Vec3, half: Vec3) -> TriMesh {
     m
 }
 
+/// Nesting priority of glassware; a liquid inside it has [`LIQUID_PRIORITY`].
+pub const GLASS_PRIORITY: u32 = 1;
+/// Nesting priority of a liquid: above the glass, so the renderer's nested-dielectric code
+/// (`renderer::media`) makes the liquid's boundary inside the glass the glass–liquid interface.
+pub const LIQUID_PRIORITY: u32 = 2;
+
+/// A liquid (a second dielectric) standing in a piece of glassware up to a fill level.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Liquid {
+    /// Filled fraction of the cavity's height (0 … 1, see [`Glassware::cavity`]).
+    pub fill_fraction: f32,
+    /// Height of the free surface above the object's base (object frame z, m).
+    pub level: f32,
+    /// Index of refraction (water 1.333).
+    pub ior: f32,
+    /// Beer–Lambert absorption coefficient, per metre, per RGB channel (0 = clear).
+    pub absorption: [f32; 3],
+}
+
+impl Liquid {
+    /// The liquid's material: a dielectric of priority [`LIQUID_PRIORITY`].
+    pub fn material(&self) -> Material {
+        Material::Dielectric { ior: self.ior, absorption: self.absorption, priority: LIQUID_PRIORITY }
+    }
+}
+
 /// One object on the desk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneObject {
@@ -116,12 +143,22 @@ pub struct SceneObject {
     pub material: Material,
     /// Object→world pose (the base centre sits on the desk, z = 0).
     pub world_from_object: Pose,
+    /// Liquid inside a glass object (absent = empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub liquid: Option<Liquid>,
 }
 
 impl SceneObject {
     /// The object's mesh in the world frame.
     pub fn world_mesh(&self) -> TriMesh {
         self.shape.mesh().transformed(&self.world_from_object)
+    }
+    /// The liquid's closed mesh in the object frame (m), when the object is glass holding one.
+    pub fn liquid_mesh(&self) -> Option<TriMesh> {
+        match (&self.shape, &self.liquid) {
+            (Shape::Glass { glass }, Some(l)) => Some(glass.liquid_mesh(l.level)),
+            _ => None,
+        }
     }
     /// True for glass objects.
     pub fn is_transparent(&self) -> bool {
@@ -218,12 +255,16 @@ impl ResolvedScene {
         self.objects.iter().find(|o| o.id == id)
     }
 
-    /// Writes `scene.json` and `meshes/<name>.obj` (object frame, m) into `dir`.
+    /// Writes `scene.json` and `meshes/<name>.obj` (object frame, m) into `dir`, plus
+    /// `meshes/<name>_liquid.obj` for an object holding a liquid.
     pub fn export(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self).expect("a resolved scene always serialises");
         write_atomic(&dir.join("scene.json"), json.as_bytes())?;
         for obj in &self.objects {
             obj.shape.mesh().write_obj(&dir.join("meshes").join(format!("{}.obj", obj.name)))?;
+            if let Some(m) = obj.liquid_mesh() {
+                m.write_obj(&dir.join("meshes").join(format!("{}_liquid.obj", obj.name)))?;
+            }
         }
         Ok(())
     }

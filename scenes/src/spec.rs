@@ -4,10 +4,10 @@ use crate::camera::{Camera, Rig, orbit_positions};
 use crate::error::{Result, SceneError};
 use crate::glassware::{CylindricalCup, Glassware, Mug, PrismaticCup, WineGlass, check_range};
 use crate::light::{AreaLight, Environment};
-use crate::material::{IOR_GLASS_DEFAULT, Material, Texture};
+use crate::material::{IOR_GLASS_DEFAULT, IOR_WATER, Material, Texture};
 use crate::pose::Pose;
 use crate::rng::Stream;
-use crate::scene::{Desk, RenderSettings, ResolvedScene, SCENE_FORMAT_VERSION, SceneObject, Shape};
+use crate::scene::{Desk, GLASS_PRIORITY, Liquid, RenderSettings, ResolvedScene, SCENE_FORMAT_VERSION, SceneObject, Shape};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -304,9 +304,30 @@ pub struct ObjectSpec {
     /// Fixed yaw (degrees); random when absent.
     #[serde(default)]
     pub yaw_deg: Option<f32>,
+    /// A liquid inside the glass (glass objects only; absent = empty).
+    #[serde(default)]
+    pub liquid: Option<LiquidSpec>,
 }
 fn one() -> u32 {
     1
+}
+
+/// `liquid = { fill = …, ior = …, absorption = … }` of a glass object: a second dielectric
+/// standing in the glass up to a fill level.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiquidSpec {
+    /// Filled fraction of the cavity's height, (0, 0.95].
+    pub fill: f32,
+    /// Index of refraction (default water, 1.333; ≥ 1).
+    #[serde(default = "water_ior")]
+    pub ior: f32,
+    /// Beer–Lambert absorption per metre, RGB (default clear).
+    #[serde(default)]
+    pub absorption: [f32; 3],
+}
+fn water_ior() -> f32 {
+    IOR_WATER
 }
 
 /// `[desk]`.
@@ -377,6 +398,11 @@ pub struct PanoramicSpec {
     pub elevation_deg: [f32; 2],
     /// Point every camera looks at, world m.
     pub target: [f32; 3],
+    /// Random jitter of each view's azimuth and elevation about `target`, uniform within ± this
+    /// many degrees (0 = the exact orbit; elevations stay within [1°, 89.9°]).
+    pub jitter_deg: f32,
+    /// Random shift of each view's look-at point, uniform within ± this many metres per axis (0 = none).
+    pub target_jitter_m: f32,
 }
 impl Default for PanoramicSpec {
     fn default() -> Self {
@@ -388,6 +414,8 @@ impl Default for PanoramicSpec {
             radius: 0.55,
             elevation_deg: [20.0, 70.0],
             target: [0.0, 0.0, 0.04],
+            jitter_deg: 0.0,
+            target_jitter_m: 0.0,
         }
     }
 }
@@ -538,6 +566,16 @@ impl SceneSpec {
                     check_range(&format!("objects[{i}].absorption[{k}]"), *v, 0.0, 1.0e4)?;
                 }
             }
+            if let Some(l) = &o.liquid {
+                if !glass {
+                    return Err(SceneError::invalid(field("liquid"), &o.kind, "only glass objects can hold a liquid"));
+                }
+                check_range(&field("liquid.fill"), l.fill, 1e-3, 0.95)?;
+                check_range(&field("liquid.ior"), l.ior, 1.0, 3.0)?;
+                for (k, v) in l.absorption.iter().enumerate() {
+                    check_range(&format!("objects[{i}].liquid.absorption[{k}]"), *v, 0.0, 1.0e4)?;
+                }
+            }
             if let Some([x, y]) = o.position {
                 check_range(&field("position[0]"), x, -0.5 * d.size[0], 0.5 * d.size[0])?;
                 check_range(&field("position[1]"), y, -0.5 * d.size[1], 0.5 * d.size[1])?;
@@ -580,6 +618,8 @@ impl SceneSpec {
             check_range("rigs.panoramic.radius", p.radius, 0.05, 20.0)?;
             check_range("rigs.panoramic.elevation_deg[0]", p.elevation_deg[0], 1.0, 89.9)?;
             check_range("rigs.panoramic.elevation_deg[1]", p.elevation_deg[1], p.elevation_deg[0], 89.9)?;
+            check_range("rigs.panoramic.jitter_deg", p.jitter_deg, 0.0, 30.0)?;
+            check_range("rigs.panoramic.target_jitter_m", p.target_jitter_m, 0.0, 0.5)?;
         }
         if let Some(t) = &self.rigs.top_down {
             check_image("rigs.top_down", t.width, t.height)?;
@@ -627,7 +667,7 @@ impl SceneSpec {
                     Shape::Glass { .. } => Material::Dielectric {
                         ior: spec.ior.unwrap_or(IOR_GLASS_DEFAULT),
                         absorption: spec.absorption.unwrap_or([0.0; 3]),
-                        priority: 1,
+                        priority: GLASS_PRIORITY,
                     },
                     Shape::Box { .. } => {
                         let hue = material_rng.next_f64() as f32;
@@ -674,6 +714,15 @@ impl SceneSpec {
                     }
                 };
                 placed.push((centre, radius));
+                let liquid = match (&shape, &spec.liquid) {
+                    (Shape::Glass { glass }, Some(l)) => Some(Liquid {
+                        fill_fraction: l.fill,
+                        level: glass.fill_level(l.fill),
+                        ior: l.ior,
+                        absorption: l.absorption,
+                    }),
+                    _ => None,
+                };
                 let kind_count = objects.iter().filter(|o: &&SceneObject| o.shape.kind() == shape.kind()).count();
                 objects.push(SceneObject {
                     id: (index + 1) as u16,
@@ -681,6 +730,7 @@ impl SceneSpec {
                     shape,
                     material,
                     world_from_object: Pose::from_yaw(yaw, centre.extend(0.0)),
+                    liquid,
                 });
                 index += 1;
             }
@@ -699,11 +749,27 @@ impl SceneSpec {
                 target,
                 azimuth0,
             );
+            let mut jitter = Stream::new(self.seed, "rig_jitter");
             let cameras = eyes
                 .iter()
                 .enumerate()
                 .map(|(i, &eye)| {
-                    Camera::look_at(format!("view_{i:03}"), p.width, p.height, p.fov_y_deg.to_radians(), eye, target)
+                    let (mut eye, mut look) = (eye, target);
+                    if p.jitter_deg > 0.0 {
+                        let off = eye - target;
+                        let j = p.jitter_deg.to_radians() as f64;
+                        let azimuth = off.y.atan2(off.x) + jitter.range(-j, j) as f32;
+                        let elevation = ((off.z / p.radius).clamp(-1.0, 1.0).asin() + jitter.range(-j, j) as f32)
+                            .clamp(1f32.to_radians(), 89.9f32.to_radians());
+                        eye = target
+                            + p.radius
+                                * Vec3::new(elevation.cos() * azimuth.cos(), elevation.cos() * azimuth.sin(), elevation.sin());
+                    }
+                    if p.target_jitter_m > 0.0 {
+                        let t = p.target_jitter_m as f64;
+                        look += Vec3::new(jitter.range(-t, t) as f32, jitter.range(-t, t) as f32, jitter.range(-t, t) as f32);
+                    }
+                    Camera::look_at(format!("view_{i:03}"), p.width, p.height, p.fov_y_deg.to_radians(), eye, look)
                 })
                 .collect();
             rigs.push(Rig { name: "panoramic".into(), cameras });

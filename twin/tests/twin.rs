@@ -23,6 +23,7 @@ fn cup_scene() -> ResolvedScene {
         shape: Shape::Glass { glass: Glassware::CylindricalCup(CUP) },
         material,
         world_from_object: Pose::new(Quat::IDENTITY, CUP_AT),
+        liquid: None,
     }];
     scene
 }
