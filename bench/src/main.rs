@@ -6,6 +6,7 @@ mod cache;
 mod cmd_bench;
 mod cmd_colmap;
 mod cmd_complete;
+mod cmd_generate;
 mod cmd_grasp;
 mod cmd_nerf;
 mod cmd_prior;
@@ -15,6 +16,7 @@ mod cmd_segment;
 mod cmd_sensor;
 mod cmd_twin;
 mod config;
+mod dataset;
 mod driver;
 mod figures;
 mod grasp_eval;
@@ -56,6 +58,8 @@ enum Command {
     Grasp(cmd_grasp::Args),
     /// Simulated depth camera (structured light or ideal ToF) at a rig's cameras: depth, validity, cloud, evaluation.
     Sensor(cmd_sensor::Args),
+    /// Generate a synthetic transparent-object dataset (native, BOP, depth completion) from a dataset config.
+    Generate(cmd_generate::Args),
 }
 
 /// Runs one `glassgrasp` command line (without the program name) in this process: how the
@@ -79,6 +83,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Colmap(args) => cmd_colmap::run(args),
         Command::Grasp(args) => cmd_grasp::run(args),
         Command::Sensor(args) => cmd_sensor::run(args),
+        Command::Generate(args) => cmd_generate::run(args),
     }
 }
 
