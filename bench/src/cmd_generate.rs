@@ -92,6 +92,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .collect()
     });
     bar.finish_and_clear();
+    // Empty once every scene in flight is done (another shard may still be using it).
+    std::fs::remove_dir(args.out.join(".staging")).ok();
     let seconds = start.elapsed().as_secs_f64();
     let mut failures = Vec::new();
     for (k, r) in results {

@@ -245,11 +245,7 @@ pub fn write_scene(
         write_model(o, &models_dir.join(format!("obj_{id:06}.ply")))?;
         infos.insert(id, model_info(o));
         let inst = Instance { id: o.id, mesh: o.world_mesh(), material: o.material.clone() };
-        alone.push(RenderScene::new(
-            vec![inst],
-            &[],
-            EnvironmentLight::Procedural(Environment::Uniform { radiance: [0.0; 3] }),
-        )?);
+        alone.push(RenderScene::new(vec![inst], &[], EnvironmentLight::Procedural(Environment::Uniform { radiance: [0.0; 3] }))?);
     }
     let mut scene_camera = BTreeMap::new();
     let mut scene_gt = BTreeMap::new();
