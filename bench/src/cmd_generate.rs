@@ -70,6 +70,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let skipped = mine.len() - pending.len();
 
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    // A run stopped between a scene's record and the removal of its staging folder left the folder.
+    for &k in mine.iter().filter(|&&k| records[k].is_some()) {
+        let stale = args.out.join(".staging").join(scene::folder(k));
+        if stale.exists() {
+            std::fs::remove_dir_all(&stale).with_context(|| format!("removing {}", stale.display()))?;
+        }
+    }
     manifest::write_static_files(&args.out, &cfg)?;
     let bar = ProgressBar::new(pending.len() as u64);
     bar.set_style(
