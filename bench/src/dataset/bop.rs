@@ -340,11 +340,12 @@ mod tests {
     #[test]
     fn boxes_and_symmetries_have_their_known_values() {
         let m = [false, false, false, false, true, true, false, true, false];
-        assert_eq!(bbox(&m, 3), [0, 1, 3, 2]);
+        assert_eq!(bbox(&m, 3), [1, 1, 2, 2]);
         assert_eq!(bbox(&[false; 4], 2), [-1; 4]);
         // A quarter turn about z maps x to y.
         let t = transform4(Vec3::Z, std::f32::consts::FRAC_PI_2, Vec3::new(0.0, 0.0, 5.0));
-        assert_eq!(t, [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, 1.0]);
+        let want = [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, 1.0];
+        assert!(t.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6), "{t:?}");
     }
 
     #[test]
