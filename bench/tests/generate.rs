@@ -9,10 +9,15 @@ use std::sync::OnceLock;
 
 const TINY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/dataset_tiny.toml");
 
+/// A fresh scratch folder (removed first) for this test process.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gg-generate-{name}-{}", std::process::id()));
+    let dir = scratch_path(name);
     std::fs::remove_dir_all(&dir).ok();
     dir
+}
+
+fn scratch_path(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("gg-generate-{name}-{}", std::process::id()))
 }
 
 fn generate(config: &str, out: &Path, extra: &[&str]) -> Output {
@@ -118,6 +123,8 @@ fn scene_alone_full_and_sharded_runs_agree_byte_for_byte() {
             })
             .collect::<Value>()
     );
+    std::fs::remove_dir_all(alone_dir).ok();
+    std::fs::remove_dir_all(scratch_path("sharded")).ok();
 }
 
 #[test]
@@ -151,6 +158,7 @@ fn rerun_skips_finished_scenes_and_redoes_an_interrupted_one() {
     assert!(err.contains("config hash"), "{err}");
     assert!(files(&out) == after);
     std::fs::remove_file(other).ok();
+    std::fs::remove_dir_all(out).ok();
 }
 
 /// A binary little-endian PLY as written for BOP: float x y z, faces `list uchar int`.
