@@ -58,6 +58,10 @@ struct TrainArgs {
     /// Save a checkpoint every this many steps (0: only at the end).
     #[arg(long, default_value_t = 0)]
     save_every: u64,
+    /// Print one line per this many steps (step, training seconds, batch loss and PSNR, rays,
+    /// samples, grid occupancy; 0: none), for studying convergence.
+    #[arg(long, default_value_t = 0)]
+    log_every: u64,
 }
 
 #[derive(clap::Args)]
@@ -147,17 +151,20 @@ fn score(
     glass: &[u16],
     out: Option<&Path>,
 ) -> anyhow::Result<Vec<ViewMetrics>> {
-    let bg = Default::default();
+    // Images with transparency are scored on black (the usual NeRF-synthetic convention); opaque
+    // images against the model's own background beyond the bound.
+    let bg = glam::Vec3::ZERO;
+    let transparent = data.views.iter().any(|v| v.rgba.iter().any(|p| p[3] < 1.0));
     let mut res = Vec::new();
     for &v in views {
         let view = &data.views[v];
-        let r = nerf::render_view(&trainer.model, &trainer.grid, &view.camera, bg);
+        let r = nerf::render_view_bg(&trainer.model, &trainer.grid, &view.camera, transparent.then_some(bg));
         if let Some(dir) = out {
             let name = &view.camera.name;
             nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
             nerf::eval::write_depth_exr(&dir.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
         }
-        res.push(nerf::evaluate(&r, view, glass, bg)?);
+        res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.bound)?);
     }
     Ok(res)
 }
@@ -230,6 +237,21 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             *t += v;
         }
         ema_loss = Some(ema_loss.map_or(s.loss, |e| 0.9 * e + 0.1 * s.loss));
+        if a.log_every > 0 && (done % a.log_every == 0 || done == 1) {
+            bar.suspend(|| {
+                eprintln!(
+                    "step {:>6} {:>7.1} s  loss {:.5} (ema {:.5}, {:.2} dB)  rays {:>5} samples {:>6} occ {:.3}",
+                    s.step,
+                    train_s,
+                    s.loss,
+                    ema_loss.unwrap_or(s.loss),
+                    -10.0 * ema_loss.unwrap_or(s.loss).max(1e-10).log10(),
+                    s.rays,
+                    s.samples,
+                    trainer.grid.occupancy()
+                )
+            });
+        }
         recent = (recent.0 + s.samples, recent.1 + s.seconds);
         if done % 10 == 0 || done == 1 {
             let l = ema_loss.unwrap_or(s.loss);

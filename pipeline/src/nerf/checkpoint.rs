@@ -9,7 +9,7 @@
 //! | n | UTF-8 JSON header: `config`, `bound`, `step`, `rays_per_step`, `train_views`, `cameras` (OpenCV), `tensors` (names and lengths, in file order) |
 //! | … | the tensors' f32 values, one after another in the header's order |
 //!
-//! Tensors: `encoding`, `density.<i>.w`, `color.<i>.w`, the Adam moments `adam.<name>.m` /
+//! Tensors: `encoding`, `density.<i>.w`, `color.<i>.w`, `background.<i>.w`, the Adam moments `adam.<name>.m` /
 //! `adam.<name>.v` of each of those, and `grid.density` (decayed max σ, 1/m). The file is written to
 //! a temporary name and renamed.
 use super::data::Aabb;
@@ -46,6 +46,9 @@ fn tensors<'a>(t: &'a Trainer) -> Vec<(String, &'a [f32])> {
     for (i, l) in t.model.color.layers.iter().enumerate() {
         v.push((format!("color.{i}.w"), &l.weights));
     }
+    for (i, l) in t.model.background.layers.iter().enumerate() {
+        v.push((format!("background.{i}.w"), &l.weights));
+    }
     let push_adam = |name: String, s: &'a AdamState, v: &mut Vec<(String, &'a [f32])>| {
         v.push((format!("adam.{name}.m"), &s.m));
         v.push((format!("adam.{name}.v"), &s.v));
@@ -56,6 +59,9 @@ fn tensors<'a>(t: &'a Trainer) -> Vec<(String, &'a [f32])> {
     }
     for (i, s) in t.adam_color.iter().enumerate() {
         push_adam(format!("color.{i}.w"), s, &mut v);
+    }
+    for (i, s) in t.adam_background.iter().enumerate() {
+        push_adam(format!("background.{i}.w"), s, &mut v);
     }
     v.push(("grid.density".into(), &t.grid.density));
     v
@@ -130,9 +136,12 @@ pub fn load(path: &Path) -> Result<Trainer> {
     for l in t.model.color.layers.iter_mut() {
         read("color", &mut l.weights)?;
     }
+    for l in t.model.background.layers.iter_mut() {
+        read("background", &mut l.weights)?;
+    }
     read("adam.encoding.m", &mut t.adam_encoding.m)?;
     read("adam.encoding.v", &mut t.adam_encoding.v)?;
-    for s in t.adam_density.iter_mut().chain(t.adam_color.iter_mut()) {
+    for s in t.adam_density.iter_mut().chain(t.adam_color.iter_mut()).chain(t.adam_background.iter_mut()) {
         read("adam.m", &mut s.m)?;
         read("adam.v", &mut s.v)?;
     }

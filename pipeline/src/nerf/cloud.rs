@@ -66,7 +66,7 @@ fn first_hits(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, cfg: &De
     let rays: Vec<Ray> = (0..cam.width * cam.height)
         .map(|i| Ray::through_pixel(&cam, Vec2::new((i % cam.width) as f32 + 0.5, (i / cam.width) as f32 + 0.5)))
         .collect();
-    let res = render_rays(model, grid, &rays, Vec3::ZERO, cfg.first_hit_weight);
+    let res = render_rays(model, grid, &rays, Some(Vec3::ZERO), cfg.first_hit_weight);
     let z = res.iter().zip(&rays).map(|(r, ray)| r.first_hit.map_or(f32::INFINITY, |t| t * ray.dir.dot(forward))).collect();
     FirstHit { camera: cam, z }
 }

@@ -1,9 +1,10 @@
 //! Held-out evaluation: PSNR and SSIM of rendered colour against the view's image, and the error
 //! of the expected depth against the view's depth map, separately on glass pixels (mask id in a
-//! given list) and on all other pixels with a depth return.
+//! given list) and on all other pixels with a depth return whose surface lies inside the model's
+//! scene bound (what lies beyond the bound is background to the model, not geometry).
 use super::checkpoint::write_atomic;
-use super::data::View;
-use super::render::RenderedView;
+use super::data::{Aabb, View};
+use super::render::{Ray, RenderedView};
 use crate::error::{PipelineError, Result};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -119,12 +120,17 @@ pub struct ViewMetrics {
     pub depth_glass: Option<DepthError>,
     /// Depth error on the other pixels with a depth return (all of them when there is no mask).
     pub depth_opaque: Option<DepthError>,
+    /// Pixels with a depth return left out of both depth errors because their surface lies
+    /// outside the model's bound.
+    #[serde(default)]
+    pub depth_outside_bound: usize,
 }
 
 /// Compares a render with its view. `glass_ids` are the mask ids of glass objects (the caller
 /// knows them; the pipeline does not read scene files). `bg` is the colour that transparent image
-/// pixels are composited onto.
-pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3) -> Result<ViewMetrics> {
+/// pixels are composited onto. Depth is scored only where the true surface (the view's depth
+/// along the pixel centre's ray) lies inside `bound` (world m, 1 mm tolerance).
+pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3, bound: &Aabb) -> Result<ViewMetrics> {
     let n = (render.width * render.height) as usize;
     if view.rgba.len() != n {
         return Err(PipelineError::invalid(
@@ -135,9 +141,19 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3)
     let truth: Vec<[f32; 3]> = view.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect();
     let mut glass = Vec::new();
     let mut opaque = Vec::new();
+    let mut outside = 0;
+    let cam = &view.camera;
+    let forward = cam.world_from_camera.transform_vector(Vec3::Z);
+    let grown = Aabb { min: bound.min - Vec3::splat(1e-3), max: bound.max + Vec3::splat(1e-3) };
     if let Some(depth) = &view.depth {
         for i in 0..n {
             if depth[i] <= 0.0 {
+                continue;
+            }
+            let (px, py) = ((i as u32 % cam.width) as f32 + 0.5, (i as u32 / cam.width) as f32 + 0.5);
+            let ray = Ray::through_pixel(cam, glam::Vec2::new(px, py));
+            if !grown.contains(ray.origin + depth[i] / ray.dir.dot(forward) * ray.dir) {
+                outside += 1;
                 continue;
             }
             let e = (render.depth_z[i] - depth[i]).abs();
@@ -151,6 +167,7 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3)
         ssim: ssim(&render.rgb, &truth, render.width as usize, render.height as usize),
         depth_glass: DepthError::of(glass),
         depth_opaque: DepthError::of(opaque),
+        depth_outside_bound: outside,
     })
 }
 

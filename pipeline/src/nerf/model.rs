@@ -28,6 +28,22 @@ impl Default for OccupancyConfig {
     }
 }
 
+/// What a ray sees after the scene bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BackgroundMode {
+    /// A random colour per training ray, composited into the target where the pixel is
+    /// transparent (instant-ngp's choice for images with alpha): the model must make every opaque
+    /// pixel's ray opaque inside the bound.
+    Random,
+    /// A learned colour per direction (a linear map of the degree-3 SH basis of the ray direction,
+    /// then a sigmoid), used on training rays whose pixel is opaque (α = 1); transparent pixels
+    /// still get a random colour. Photographs and our renders see desk and sky beyond the scene
+    /// bound; without this the model fills the bound with view-dependent fog to explain them.
+    /// (instant-ngp's learned environment map plays the same part.)
+    Learned,
+}
+
 /// Everything that defines a NeRF model and its training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -61,6 +77,8 @@ pub struct NerfConfig {
     pub max_rays_per_step: usize,
     /// Transmittance below which a ray stops (early ray termination; instant-ngp: 1e-4).
     pub min_transmittance: f32,
+    /// Background behind the bound.
+    pub background: BackgroundMode,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
 }
@@ -82,6 +100,7 @@ impl Default for NerfConfig {
             target_samples_per_step: 1 << 16,
             max_rays_per_step: 1 << 14,
             min_transmittance: 1e-4,
+            background: BackgroundMode::Learned,
             seed: 42,
         }
     }
@@ -100,6 +119,8 @@ pub struct NerfModel {
     pub density: Mlp,
     /// [geometric features, SH(direction)] → RGB (sigmoid).
     pub color: Mlp,
+    /// SH(direction) → background RGB (sigmoid), used under [`BackgroundMode::Learned`].
+    pub background: Mlp,
 }
 
 /// Forward state of a batch of samples, kept for the backward pass.
@@ -146,7 +167,30 @@ impl NerfModel {
             bias: false,
         }
         .init(scenes::rng::hash(s, &[3]));
-        NerfModel { config, bound, encoding, density, color }
+        let background = MlpConfig {
+            n_in: SH_OUTPUTS,
+            hidden: 0,
+            hidden_layers: 0,
+            n_out: 3,
+            hidden_activation: Activation::None,
+            output_activation: Activation::Sigmoid,
+            bias: false,
+        }
+        .init(scenes::rng::hash(s, &[4]));
+        NerfModel { config, bound, encoding, density, color, background }
+    }
+
+    /// Learned background colours (RGB in [0, 1]) seen along unit directions `dirs` (world),
+    /// with the state [`Self::background_backward`] needs.
+    pub fn background_forward(&self, dirs: &[[f32; 3]], cache: &mut MlpCache) {
+        let mut sh = vec![0.0f32; dirs.len() * SH_OUTPUTS];
+        sh_forward(dirs, &mut sh);
+        self.background.forward(&sh, cache);
+    }
+
+    /// Adds ∂L/∂(background weights) to `grads` given ∂L/∂rgb (directions × 3).
+    pub fn background_backward(&self, cache: &MlpCache, mut drgb: Vec<f32>, grads: &mut [crate::nn::DenseGrad]) {
+        self.background.backward(cache, &mut drgb, grads, None);
     }
 
     /// Ray-marching step, m.
@@ -232,6 +276,7 @@ impl NerfModel {
             encoding: vec![0.0; self.encoding.params.len()],
             density: self.density.zero_grad(),
             color: self.color.zero_grad(),
+            background: self.background.zero_grad(),
         }
     }
 }
@@ -245,13 +290,15 @@ pub struct NerfGrads {
     pub density: Vec<crate::nn::DenseGrad>,
     /// Colour MLP layers.
     pub color: Vec<crate::nn::DenseGrad>,
+    /// Background layer.
+    pub background: Vec<crate::nn::DenseGrad>,
 }
 
 impl NerfGrads {
     /// Sets every gradient to zero.
     pub fn clear(&mut self) {
         self.encoding.iter_mut().for_each(|v| *v = 0.0);
-        for g in self.density.iter_mut().chain(self.color.iter_mut()) {
+        for g in self.density.iter_mut().chain(self.color.iter_mut()).chain(self.background.iter_mut()) {
             g.weights.iter_mut().for_each(|v| *v = 0.0);
             g.bias.iter_mut().for_each(|v| *v = 0.0);
         }

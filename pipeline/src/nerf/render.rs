@@ -5,7 +5,7 @@
 //! first sample that brings T below `min_transmittance` (early ray termination); the gradient is
 //! the exact gradient of that truncated sum:
 //! ∂C/∂cᵢ = wᵢ and ∂C/∂σᵢ = δ·(Tᵢ₊₁cᵢ − Sᵢ) with Sᵢ = Σₖ>ᵢ wₖcₖ + T_end·bg.
-use super::model::{NerfModel, SampleCache};
+use super::model::{BackgroundMode, NerfModel, SampleCache};
 use super::occupancy::OccupancyGrid;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -131,15 +131,33 @@ pub struct RayRender {
 }
 
 /// Renders rays without gradients, marching `round` occupied samples per active ray at a time so
-/// that early termination also saves network evaluations. `first_hit_weight` is the weight a
-/// sample needs to count as the ray's first high-weight sample.
-pub fn render_rays(model: &NerfModel, grid: &OccupancyGrid, rays: &[Ray], bg: Vec3, first_hit_weight: f32) -> Vec<RayRender> {
+/// that early termination also saves network evaluations. `bg` is the colour behind the bound:
+/// a fixed colour, or with `None` the model's learned background along each ray (black for a
+/// model trained with [`BackgroundMode::Random`]). `first_hit_weight` is the weight a sample
+/// needs to count as the ray's first high-weight sample.
+pub fn render_rays(
+    model: &NerfModel,
+    grid: &OccupancyGrid,
+    rays: &[Ray],
+    bg: Option<Vec3>,
+    first_hit_weight: f32,
+) -> Vec<RayRender> {
     let dt = model.step_size();
     let min_t = model.config.min_transmittance;
     let max = model.config.max_samples_per_ray;
     let round = 32usize;
-    let mut out = vec![RayRender { color: bg, depth: 0.0, opacity: 0.0, first_hit: None }; rays.len()];
+    let mut out = vec![RayRender { color: Vec3::ZERO, depth: 0.0, opacity: 0.0, first_hit: None }; rays.len()];
     for (chunk_rays, chunk_out) in rays.chunks(8192).zip(out.chunks_mut(8192)) {
+        let bgs: Vec<Vec3> = match bg {
+            Some(c) => vec![c; chunk_rays.len()],
+            None if model.config.background == BackgroundMode::Learned => {
+                let dirs: Vec<[f32; 3]> = chunk_rays.iter().map(|r| r.dir.to_array()).collect();
+                let mut c = crate::nn::MlpCache::default();
+                model.background_forward(&dirs, &mut c);
+                c.output.chunks(3).map(Vec3::from_slice).collect()
+            }
+            None => vec![Vec3::ZERO; chunk_rays.len()],
+        };
         // Per ray: (t, transmittance, colour, depth sum, samples taken, first hit, done).
         struct State {
             t: f32,
@@ -218,10 +236,10 @@ pub fn render_rays(model: &NerfModel, grid: &OccupancyGrid, rays: &[Ray], bg: Ve
                 s.done = s.trans < min_t || s.t >= s.t_end || s.taken >= max || ts.is_empty();
             }
         }
-        for (o, s) in chunk_out.iter_mut().zip(&states) {
+        for ((o, s), bg) in chunk_out.iter_mut().zip(&states).zip(&bgs) {
             let opacity = 1.0 - s.trans;
             *o = RayRender {
-                color: s.color + s.trans * bg,
+                color: s.color + s.trans * *bg,
                 depth: if opacity > 1e-6 { s.depth / opacity } else { 0.0 },
                 opacity,
                 first_hit: s.first,
@@ -247,8 +265,13 @@ pub struct RenderedView {
     pub opacity: Vec<f32>,
 }
 
-/// Renders a whole camera image through the pixel centres.
+/// Renders a whole camera image through the pixel centres in front of the fixed colour `bg`.
 pub fn render_view(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, bg: Vec3) -> RenderedView {
+    render_view_bg(model, grid, camera, Some(bg))
+}
+
+/// Renders a whole camera image through the pixel centres; `bg` as in [`render_rays`].
+pub fn render_view_bg(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, bg: Option<Vec3>) -> RenderedView {
     let (w, h) = (camera.width, camera.height);
     let forward = camera.world_from_camera.transform_vector(Vec3::Z);
     let rays: Vec<Ray> =

@@ -1,12 +1,13 @@
 //! Training: rays drawn uniformly over the pixels of all training views, marched through the
-//! occupancy grid, rendered in front of a random background colour, an L2 loss, the exact
+//! occupancy grid, rendered in front of a random or learned background colour (see
+//! [`BackgroundMode`]), an L2 loss, the exact
 //! backward pass and Adam.
 //!
 //! Every random choice is `scenes::rng` of (seed, step, ray, dimension) and every parallel
 //! reduction runs over fixed chunks in a fixed order, so a run is reproducible for a seed at any
 //! thread count.
 use super::data::{Aabb, Dataset};
-use super::model::{NerfConfig, NerfGrads, NerfModel, SampleCache};
+use super::model::{BackgroundMode, NerfConfig, NerfGrads, NerfModel, SampleCache};
 use super::occupancy::OccupancyGrid;
 use super::render::{Ray, composite, composite_backward, march};
 use crate::error::{PipelineError, Result};
@@ -58,6 +59,8 @@ pub struct Trainer {
     pub adam_density: Vec<AdamState>,
     /// Adam moments of each colour-MLP layer's weights.
     pub adam_color: Vec<AdamState>,
+    /// Adam moments of the background layer's weights.
+    pub adam_background: Vec<AdamState>,
     /// Steps done.
     pub step: u64,
     /// Rays per step, adapted to reach `target_samples_per_step`.
@@ -107,6 +110,7 @@ impl Trainer {
             adam_encoding: AdamState::new(model.encoding.params.len()),
             adam_density: model.density.layers.iter().map(|l| AdamState::new(l.weights.len())).collect(),
             adam_color: model.color.layers.iter().map(|l| AdamState::new(l.weights.len())).collect(),
+            adam_background: model.background.layers.iter().map(|l| AdamState::new(l.weights.len())).collect(),
             rays_per_step: (model.config.target_samples_per_step / 256).clamp(64, model.config.max_rays_per_step.max(64)),
             model,
             grid,
@@ -159,6 +163,7 @@ impl Trainer {
             ray: Ray,
             target: Vec3,
             bg: Vec3,
+            learned_bg: bool,
             ts: Vec<f32>,
         }
         let rays: Vec<TrainRay> = (0..n_rays)
@@ -178,11 +183,12 @@ impl Trainer {
                 let bg = Vec3::new(u(3), u(4), u(5));
                 let c = view.rgba[k as usize];
                 let target = Vec3::new(c[0], c[1], c[2]) * c[3] + bg * (1.0 - c[3]);
+                let learned_bg = cfg.background == BackgroundMode::Learned && c[3] >= 1.0;
                 let mut ts = Vec::new();
                 if let Some((a, b)) = bound.intersect(ray.origin, ray.dir) {
                     march(&ray, &self.grid, a + u(6) * dt, b, dt, max, &mut ts);
                 }
-                TrainRay { ray, target, bg, ts }
+                TrainRay { ray, target, bg, learned_bg, ts }
             })
             .collect();
         let mut offsets = Vec::with_capacity(rays.len() + 1);
@@ -207,30 +213,39 @@ impl Trainer {
             self.model.forward(&points, &dirs, &mut cache);
         }
 
+        // Learned background along every ray (used where `learned_bg`).
+        let mut bg_cache = crate::nn::MlpCache::default();
+        let ray_dirs: Vec<[f32; 3]> = rays.iter().map(|r| r.ray.dir.to_array()).collect();
+        self.model.background_forward(&ray_dirs, &mut bg_cache);
+
         // Composite and its gradient, per ray.
         let t = Instant::now();
         let rgb: Vec<[f32; 3]> = cache.color.output.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
         let scale = 2.0 / (3.0 * n_rays as f32);
-        let per_ray: Vec<(f32, Vec<f32>, Vec<[f32; 3]>)> = rays
+        let per_ray: Vec<(f32, Vec<f32>, Vec<[f32; 3]>, Vec3)> = rays
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
                 let (a, b) = (offsets[i], offsets[i + 1]);
-                let res = composite(&cache.sigma[a..b], &rgb[a..b], &r.ts, dt, r.bg, cfg.min_transmittance);
+                let bg = if r.learned_bg { Vec3::from_slice(&bg_cache.output[3 * i..3 * i + 3]) } else { r.bg };
+                let res = composite(&cache.sigma[a..b], &rgb[a..b], &r.ts, dt, bg, cfg.min_transmittance);
                 let err = res.color - r.target;
                 let mut ds = vec![0.0; b - a];
                 let mut dc = vec![[0.0; 3]; b - a];
                 composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, err * scale, &mut ds, &mut dc);
-                (err.length_squared(), ds, dc)
+                let dbg = if r.learned_bg { err * scale * res.transmittance } else { Vec3::ZERO };
+                (err.length_squared(), ds, dc, dbg)
             })
             .collect();
         let mut dsigma = Vec::with_capacity(n_samples);
         let mut drgb = Vec::with_capacity(n_samples * 3);
+        let mut dbg = Vec::with_capacity(n_rays * 3);
         let mut sq = 0.0f64;
-        for (e, ds, dc) in per_ray {
+        for (e, ds, dc, db) in per_ray {
             sq += e as f64;
             dsigma.extend_from_slice(&ds);
             drgb.extend(dc.iter().flatten());
+            dbg.extend_from_slice(&db.to_array());
         }
         stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
         stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
@@ -242,6 +257,7 @@ impl Trainer {
         if n_samples > 0 {
             self.model.backward(&mut cache, &dsigma, drgb, &mut grads);
         }
+        self.model.background_backward(&bg_cache, dbg, &mut grads.background);
         let t = Instant::now();
         let adam = &cfg.adam;
         adam.update(step, &mut self.model.encoding.params, &grads.encoding, &mut self.adam_encoding, 0.0, true);
@@ -249,6 +265,9 @@ impl Trainer {
             adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
         }
         for ((layer, g), s) in self.model.color.layers.iter_mut().zip(&grads.color).zip(&mut self.adam_color) {
+            adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
+        }
+        for ((layer, g), s) in self.model.background.layers.iter_mut().zip(&grads.background).zip(&mut self.adam_background) {
             adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
         }
         self.grads = Some(grads);
