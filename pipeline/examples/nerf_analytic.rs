@@ -5,7 +5,7 @@
 //! `cargo run --release -p pipeline --example nerf_analytic -- [out_dir] [views] [width] [height] [seconds,...]`
 //! (defaults `/tmp/nerf-analytic 24 160 120 30,60,120`); uses `NerfConfig::default()`.
 use glam::{Vec2, Vec3};
-use pipeline::nerf::{Dataset, LoadOptions, NerfConfig, Ray, Trainer, psnr, render_view};
+use pipeline::nerf::{Dataset, LoadOptions, NerfConfig, Ray, Trainer, psnr, render_view_bg};
 use scenes::frame::TransformsJson;
 use scenes::{Camera, Rig};
 use std::path::{Path, PathBuf};
@@ -140,7 +140,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|&v| {
                 let truth: Vec<[f32; 3]> = data.views[v].rgba.iter().map(|p| [p[0], p[1], p[2]]).collect();
-                psnr(&render_view(&t.model, &t.grid, &data.views[v].camera, Vec3::ZERO).rgb, &truth)
+                psnr(&render_view_bg(&t.model, &t.grid, &data.views[v].camera, None).rgb, &truth)
             })
             .collect();
         let mean = p.iter().sum::<f32>() / p.len().max(1) as f32;

@@ -2,7 +2,7 @@
 //! here into PNGs and a `transforms.json`, so the tests do not depend on the renderer.
 use glam::{Vec2, Vec3};
 use pipeline::nerf::checkpoint;
-use pipeline::nerf::{Dataset, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, psnr, render_view};
+use pipeline::nerf::{Dataset, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, psnr, render_view_bg};
 use pipeline::nn::{AdamConfig, HashEncodingConfig};
 use scenes::frame::TransformsJson;
 use scenes::{Camera, Rig};
@@ -204,7 +204,9 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     let (train, held_out) = data.split(7);
     assert_eq!(held_out, vec![3, 10]);
     let mut trainer = Trainer::new(small_config(7), &data, train.clone()).unwrap();
-    let bg = Vec3::ZERO;
+    // The images are opaque (sky where a ray misses), so the model is rendered with its learned
+    // background.
+    let bg = None;
     let truth = |v: usize| -> Vec<[f32; 3]> { data.views[v].rgba.iter().map(|p| [p[0], p[1], p[2]]).collect() };
     let sky = data
         .views
@@ -213,7 +215,8 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
         .filter(|p| (Vec3::new(p[0], p[1], p[2]) - SKY).abs().max_element() < 0.01)
         .count();
     eprintln!("sky pixels: {sky}");
-    let before = psnr(&render_view(&trainer.model, &trainer.grid, &data.views[held_out[0]].camera, bg).rgb, &truth(held_out[0]));
+    let before =
+        psnr(&render_view_bg(&trainer.model, &trainer.grid, &data.views[held_out[0]].camera, bg).rgb, &truth(held_out[0]));
     // Floor of the test: the mean colour of the held-out image scores this.
     let t0 = truth(held_out[0]);
     let mean = t0.iter().fold([0.0f32; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]).map(|v| v / t0.len() as f32);
@@ -245,7 +248,7 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     );
     let after: Vec<f32> = held_out
         .iter()
-        .map(|&v| psnr(&render_view(&trainer.model, &trainer.grid, &data.views[v].camera, bg).rgb, &truth(v)))
+        .map(|&v| psnr(&render_view_bg(&trainer.model, &trainer.grid, &data.views[v].camera, bg).rgb, &truth(v)))
         .collect();
     eprintln!("held-out PSNR before {before:.1} dB, flat {flat:.1} dB, after {STEPS} steps {after:?}");
     for p in &after {

@@ -6,25 +6,37 @@ use crate::nn::{Activation, AdamConfig, HashEncoding, HashEncodingConfig, Mlp, M
 use serde::{Deserialize, Serialize};
 
 /// Occupancy-grid settings (see [`super::occupancy::OccupancyGrid`]).
+///
+/// Defaults next to instant-ngp's: a CPU run lasts hundreds to a few thousand steps, not 35 000,
+/// so the grid is coarser (each update queries every cell: 32³ cells cost as much as two training
+/// batches, 64³ cells as sixteen, which took half of every step) and its history shorter.
+///
+/// | field | here | instant-ngp |
+/// |---|---|---|
+/// | `resolution` | 32 | 128 per cascade |
+/// | `update_interval` | 8 | 16 |
+/// | `decay` | 0.8 | 0.95 |
+/// | `min_optical_thickness` | 0.01 | 0.01 |
+/// | `warmup_steps` | 32 | 256 |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OccupancyConfig {
-    /// Cells per axis over the scene bound (instant-ngp: 128 per cascade).
+    /// Cells per axis over the scene bound.
     pub resolution: usize,
-    /// Training steps between two updates (instant-ngp: 16).
+    /// Training steps between two updates.
     pub update_interval: u64,
-    /// Factor applied to every cell's density at each update (instant-ngp: 0.95).
+    /// Factor applied to every cell's density at each update.
     pub decay: f32,
-    /// A cell is occupied when σ·Δt exceeds min(this, mean σ·Δt) (instant-ngp's minimum optical
-    /// thickness 0.01).
+    /// A cell is occupied when σ·Δt exceeds min(this, mean σ·Δt).
     pub min_optical_thickness: f32,
-    /// Steps during which every cell counts as occupied while the grid fills (instant-ngp: 256).
+    /// Steps during which every cell counts as occupied while the grid fills. instant-ngp's 256
+    /// steps are more than a whole 60 s CPU run at the old defaults, so the grid never culled.
     pub warmup_steps: u64,
 }
 
 impl Default for OccupancyConfig {
     fn default() -> Self {
-        OccupancyConfig { resolution: 64, update_interval: 16, decay: 0.95, min_optical_thickness: 0.01, warmup_steps: 256 }
+        OccupancyConfig { resolution: 32, update_interval: 8, decay: 0.8, min_optical_thickness: 0.01, warmup_steps: 32 }
     }
 }
 
@@ -45,6 +57,18 @@ pub enum BackgroundMode {
 }
 
 /// Everything that defines a NeRF model and its training.
+///
+/// Defaults, for a 2-core CPU, next to instant-ngp's (`base.json`; fields not listed are equal):
+///
+/// | field | here | instant-ngp | why |
+/// |---|---|---|---|
+/// | `encoding.log2_table_size` | 15 | 19 | see [`HashEncodingConfig`] |
+/// | `steps_per_diagonal` | 256 | 1024 (√3/1024 in its unit cube) | 4× fewer samples per ray: at 1024, rays held up to 1000 samples, a batch only ~64 rays |
+/// | `max_samples_per_ray` | 256 | 1024 | follows the step |
+/// | `target_samples_per_step` | 2¹⁴ | 2¹⁸ | ~250 rays per step at ~0.3 s per step instead of one step per second |
+/// | `occupancy` | see [`OccupancyConfig`] | | |
+/// | `background` | learned | random (synthetic data) or a learned environment map | our images see desk and sky beyond the bound |
+/// | `adam` | lr 1e-2, β 0.9/0.99, ε 1e-15 | same | decay scaled to short runs, see [`AdamConfig`] |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NerfConfig {
@@ -67,17 +91,18 @@ pub struct NerfConfig {
     /// Occupancy grid.
     pub occupancy: OccupancyConfig,
     /// Ray-marching steps along the bound's diagonal: Δt = diagonal / this (instant-ngp: √3/1024 of
-    /// its unit cube, i.e. 1024 along the diagonal).
+    /// its unit cube, i.e. 1024 along the diagonal; 256 here, 3 mm on the default scene).
     pub steps_per_diagonal: u32,
     /// Samples per ray at most.
     pub max_samples_per_ray: usize,
-    /// Samples aimed at per training step; the number of rays adapts to it (instant-ngp: 2¹⁸).
+    /// Samples aimed at per training step; the number of rays adapts to it (instant-ngp: 2¹⁸;
+    /// 2¹⁴ here).
     pub target_samples_per_step: usize,
     /// Rays per step at most.
     pub max_rays_per_step: usize,
     /// Transmittance below which a ray stops (early ray termination; instant-ngp: 1e-4).
     pub min_transmittance: f32,
-    /// Background behind the bound.
+    /// Background behind the bound (default [`BackgroundMode::Learned`]).
     pub background: BackgroundMode,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
@@ -95,9 +120,9 @@ impl Default for NerfConfig {
             adam: AdamConfig::default(),
             mlp_l2: 1e-6,
             occupancy: OccupancyConfig::default(),
-            steps_per_diagonal: 1024,
-            max_samples_per_ray: 1024,
-            target_samples_per_step: 1 << 16,
+            steps_per_diagonal: 256,
+            max_samples_per_ray: 256,
+            target_samples_per_step: 1 << 14,
             max_rays_per_step: 1 << 14,
             min_transmittance: 1e-4,
             background: BackgroundMode::Learned,

@@ -322,6 +322,26 @@ mod tests {
     }
 
     #[test]
+    fn background_enters_the_colour_with_the_remaining_transmittance() {
+        // The trainer's background gradient is ∂C/∂bg = T_end: check it by finite differences.
+        let sigma = [3.0, 20.0, 8.0];
+        let rgb = [[0.1, 0.5, 0.9], [0.7, 0.2, 0.3], [0.4, 0.4, 0.1]];
+        let ts = [0.1, 0.11, 0.12];
+        let bg = Vec3::new(0.3, 0.6, 0.2);
+        let res = composite(&sigma, &rgb, &ts, 0.01, bg, 1e-4);
+        let h = 1e-2;
+        for c in 0..3 {
+            let mut d = Vec3::ZERO;
+            d[c] = h;
+            let fd = (composite(&sigma, &rgb, &ts, 0.01, bg + d, 1e-4).color[c]
+                - composite(&sigma, &rgb, &ts, 0.01, bg - d, 1e-4).color[c])
+                / (2.0 * h);
+            assert!((fd - res.transmittance).abs() < 1e-4, "channel {c}: fd {fd} vs T {}", res.transmittance);
+        }
+        assert!(res.transmittance > 0.5 && res.transmittance < 1.0);
+    }
+
+    #[test]
     fn opaque_sample_terminates_the_ray_and_hides_the_background() {
         let res = composite(&[0.0, 1e4, 3.0], &[[1.0; 3], [0.2, 0.4, 0.6], [1.0; 3]], &[0.0, 0.5, 0.6], 0.01, Vec3::ONE, 1e-4);
         assert_eq!(res.used, 2);

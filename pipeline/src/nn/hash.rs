@@ -16,13 +16,14 @@ use serde::{Deserialize, Serialize};
 /// | field | here | instant-ngp |
 /// |---|---|---|
 /// | `levels` (L) | 16 | 16 |
-/// | `log2_table_size` (log₂ T) | 17 | 19 |
+/// | `log2_table_size` (log₂ T) | 15 | 19 |
 /// | `features` (F) | 2 | 2 |
 /// | `n_min` (N_min) | 16 | 16 |
 /// | `n_max` (N_max) | 1024 | 2048 · aabb_scale |
 ///
-/// T = 2¹⁷ keeps the tables at 4.2 M parameters (16.8 MB, with Adam's moments 50 MB), which fits the
-/// caches and memory bandwidth of the small machine far better than 16.8 M.
+/// T = 2¹⁵ keeps the tables at 0.93 M parameters (3.7 MB, with Adam's moments 11 MB): every step
+/// clears, and Adam sweeps, the whole table, and at 2¹⁷ (3.3 M) that sweep and the cache misses
+/// of the lookups cost more than the finer levels gained in a run of a few minutes on 2 cores.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HashEncodingConfig {
@@ -40,7 +41,7 @@ pub struct HashEncodingConfig {
 
 impl Default for HashEncodingConfig {
     fn default() -> Self {
-        HashEncodingConfig { levels: 16, log2_table_size: 17, features: 2, n_min: 16, n_max: 1024 }
+        HashEncodingConfig { levels: 16, log2_table_size: 15, features: 2, n_min: 16, n_max: 1024 }
     }
 }
 
