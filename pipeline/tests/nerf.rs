@@ -2,7 +2,7 @@
 //! here into PNGs and a `transforms.json`, so the tests do not depend on the renderer.
 use glam::{Vec2, Vec3};
 use pipeline::nerf::checkpoint;
-use pipeline::nerf::{Dataset, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, psnr, render_view_bg};
+use pipeline::nerf::{BackgroundMode, Dataset, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, psnr, render_view_bg};
 use pipeline::nn::{AdamConfig, HashEncodingConfig};
 use scenes::frame::TransformsJson;
 use scenes::{Camera, Rig};
@@ -130,6 +130,10 @@ fn small_config(seed: u64) -> NerfConfig {
         steps_per_diagonal: 256,
         max_samples_per_ray: 256,
         target_samples_per_step: 1 << 13,
+        // This scene's sky is one constant colour, which a learned background takes over at once;
+        // the grid test below is about the density alone, so it trains as instant-ngp does on
+        // synthetic data (the learned background has its own test).
+        background: BackgroundMode::Random,
         seed,
         ..Default::default()
     }
@@ -204,8 +208,7 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     let (train, held_out) = data.split(7);
     assert_eq!(held_out, vec![3, 10]);
     let mut trainer = Trainer::new(small_config(7), &data, train.clone()).unwrap();
-    // The images are opaque (sky where a ray misses), so the model is rendered with its learned
-    // background.
+    // Rendered in front of black (what `None` gives a model trained with a random background).
     let bg = None;
     let truth = |v: usize| -> Vec<[f32; 3]> { data.views[v].rgba.iter().map(|p| [p[0], p[1], p[2]]).collect() };
     let sky = data
@@ -278,11 +281,39 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
 }
 
 #[test]
+fn a_learned_background_reaches_a_higher_floor() {
+    let dir = tmp("learned-bg");
+    let (w, h) = (64, 48);
+    let (path, _) = write_scene(&dir, 14, w, h);
+    let data = Dataset::load(&path, LoadOptions::default()).unwrap();
+    let (train, held_out) = data.split(7);
+    let cfg = NerfConfig { background: BackgroundMode::Learned, ..small_config(7) };
+    let mut trainer = Trainer::new(cfg, &data, train).unwrap();
+    const STEPS: u64 = 400;
+    for _ in 0..STEPS {
+        trainer.step(&data);
+    }
+    let truth = |v: usize| -> Vec<[f32; 3]> { data.views[v].rgba.iter().map(|p| [p[0], p[1], p[2]]).collect() };
+    let after: Vec<f32> = held_out
+        .iter()
+        .map(|&v| psnr(&render_view_bg(&trainer.model, &trainer.grid, &data.views[v].camera, None).rgb, &truth(v)))
+        .collect();
+    eprintln!("held-out PSNR after {STEPS} steps with a learned background {after:?}");
+    // Higher than the 20 dB floor of a random background: the light a ray's samples leave over
+    // need not be made up by more density.
+    for p in &after {
+        assert!(*p > 22.0, "held-out PSNR {p:.2} dB after {STEPS} steps is below the 22 dB floor");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn training_is_deterministic_across_thread_counts_and_resumes_from_a_checkpoint() {
     let dir = tmp("det");
     let (path, _) = write_scene(&dir, 4, 24, 18);
     let data = Dataset::load(&path, LoadOptions::default()).unwrap();
     let mut cfg = small_config(3);
+    cfg.background = BackgroundMode::Learned; // so the background and its moments go through the checkpoint
     cfg.occupancy.warmup_steps = 0;
     cfg.occupancy.update_interval = 2;
     let run = |threads: usize, steps: u64| {
@@ -299,6 +330,7 @@ fn training_is_deterministic_across_thread_counts_and_resumes_from_a_checkpoint(
     let b = run(2, 6);
     assert_eq!(a.model.encoding.params, b.model.encoding.params);
     assert_eq!(a.model.color.layers, b.model.color.layers);
+    assert_eq!(a.model.background.layers, b.model.background.layers);
     assert_eq!(a.grid.density, b.grid.density);
 
     let mut half = run(2, 3);
