@@ -67,7 +67,7 @@ pub enum BackgroundMode {
 /// | `max_samples_per_ray` | 256 | 1024 | follows the step |
 /// | `target_samples_per_step` | 2¹⁴ | 2¹⁸ | ~250 rays per step at ~0.3 s per step instead of one step per second |
 /// | `occupancy` | see [`OccupancyConfig`] | | |
-/// | `background` | learned | random (synthetic data) or a learned environment map | our images see desk and sky beyond the bound |
+/// | `background` | learned after 30 random-background steps | random (synthetic data) or a learned environment map | our images see desk and sky beyond the bound |
 /// | `adam` | lr 1e-2, β 0.9/0.99, ε 1e-15 | same | decay scaled to short runs, see [`AdamConfig`] |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -104,6 +104,11 @@ pub struct NerfConfig {
     pub min_transmittance: f32,
     /// Background behind the bound (default [`BackgroundMode::Learned`]).
     pub background: BackgroundMode,
+    /// Under [`BackgroundMode::Learned`], steps trained on a random background first (default
+    /// 30), so that surfaces become dense before the learned background can take over light
+    /// that density should stop: a learned background from step 1 left the smoke run's density
+    /// below σ = 10 /m everywhere after 40 steps (an empty density cloud).
+    pub background_warmup_steps: u64,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
 }
@@ -126,6 +131,7 @@ impl Default for NerfConfig {
             max_rays_per_step: 1 << 14,
             min_transmittance: 1e-4,
             background: BackgroundMode::Learned,
+            background_warmup_steps: 30,
             seed: 42,
         }
     }

@@ -183,7 +183,7 @@ impl Trainer {
                 let bg = Vec3::new(u(3), u(4), u(5));
                 let c = view.rgba[k as usize];
                 let target = Vec3::new(c[0], c[1], c[2]) * c[3] + bg * (1.0 - c[3]);
-                let learned_bg = cfg.background == BackgroundMode::Learned && c[3] >= 1.0;
+                let learned_bg = cfg.background == BackgroundMode::Learned && step > cfg.background_warmup_steps && c[3] >= 1.0;
                 let mut ts = Vec::new();
                 if let Some((a, b)) = bound.intersect(ray.origin, ray.dir) {
                     march(&ray, &self.grid, a + u(6) * dt, b, dt, max, &mut ts);
