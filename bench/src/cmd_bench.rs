@@ -187,15 +187,7 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
     crate::report::write(&a.out, &res)?;
     print!("{}", crate::report::tables_text(&res));
     println!("wrote {}, {} and {}", path.display(), a.out.join("report.md").display(), a.out.join("report.html").display());
-    let failures: Vec<String> = res
-        .scenes
-        .iter()
-        .flat_map(|s| {
-            s.error.iter().map(move |e| format!("{}: {e}", s.key)).chain(
-                s.methods.iter().filter_map(move |m| m.error.as_ref().map(|e| format!("{} {}: {e}", s.key, m.method.name()))),
-            )
-        })
-        .collect();
+    let failures = res.failures();
     if !failures.is_empty() {
         let msg = format!("{} stage failure(s), recorded in the results:\n  {}", failures.len(), failures.join("\n  "));
         if a.strict {

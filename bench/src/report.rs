@@ -222,15 +222,7 @@ fn blocks(r: &Results) -> Vec<Block> {
     let rows = r.summary.stage_s.iter().map(|(k, v)| vec![k.clone(), format!("{v:.1}")]).collect();
     b.push(Block::Table { head: vec!["stage".into(), "wall time, all scenes (s)".into()], rows });
 
-    let failures: Vec<String> = r
-        .scenes
-        .iter()
-        .flat_map(|s| {
-            s.error.iter().map(move |e| format!("{}: {e}", s.key)).chain(
-                s.methods.iter().filter_map(move |m| m.error.as_ref().map(|e| format!("{} / {}: {e}", s.key, m.method.name()))),
-            )
-        })
-        .collect();
+    let failures = r.failures();
     if !failures.is_empty() {
         b.push(Block::Heading(2, "Failures".into()));
         for f in failures {

@@ -402,6 +402,21 @@ impl Results {
         serde_json::from_value(v).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
     }
 
+    /// Every recorded stage failure, one line each: `<scene>: <error>` for a scene's shared
+    /// stages, `<scene> / <method>: <error>` for a method's.
+    pub fn failures(&self) -> Vec<String> {
+        self.scenes
+            .iter()
+            .flat_map(|s| {
+                s.error.iter().map(move |e| format!("{}: {e}", s.key)).chain(
+                    s.methods
+                        .iter()
+                        .filter_map(move |m| m.error.as_ref().map(|e| format!("{} / {}: {e}", s.key, m.method.name()))),
+                )
+            })
+            .collect()
+    }
+
     /// Writes the file atomically.
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         scenes::mesh::write_atomic(path, serde_json::to_string_pretty(self)?.as_bytes())?;
