@@ -123,7 +123,7 @@ pub fn fit_code(prior: &Prior, points: &[Vec3], cfg: &CompletionConfig) -> Resul
         prior.decoder.forward(&codes, &pts, &mut cache);
         let dout: Vec<f32> = cache.output().iter().map(|&f| if f.abs() < delta { f.signum() / n as f32 } else { 0.0 }).collect();
         let mut grad = prior.decoder.zero_grad();
-        prior.decoder.backward(&cache, &dout, &mut grad, Some(&mut dz));
+        prior.decoder.backward(&mut cache, &dout, &mut grad, Some(&mut dz));
         let mut g = vec![0.0f32; l];
         for row in dz.chunks(l) {
             g.iter_mut().zip(row).for_each(|(a, b)| *a += b);

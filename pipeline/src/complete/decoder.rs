@@ -182,18 +182,17 @@ impl SdfDecoder {
     /// Backward pass of the last [`forward`](Self::forward): `dout` is ∂L/∂sdf per row. Adds the
     /// parameter gradients into `grad` and, when `dcodes` is given (`batch × latent_dim`), writes
     /// ∂L/∂z of each row into it.
-    pub fn backward(&self, cache: &DecoderCache, dout: &[f32], grad: &mut DecoderGrad, dcodes: Option<&mut [f32]>) {
+    pub fn backward(&self, cache: &mut DecoderCache, dout: &[f32], grad: &mut DecoderGrad, dcodes: Option<&mut [f32]>) {
         let (l, h) = (self.config.latent_dim, self.config.hidden);
         let n_in = l + self.config.encoded_dim();
         let batch = dout.len();
-        let mut d = dout.to_vec();
         let mut dconcat = vec![0.0f32; batch * (h + n_in)];
-        self.tail.backward(&cache.tail, &mut d, &mut grad.tail, Some(&mut dconcat));
-        let mut dh: Vec<f32> = dconcat.chunks(h + n_in).flat_map(|row| row[..h].iter().copied()).collect();
+        self.tail.backward(&mut cache.tail, dout, &mut grad.tail, Some(&mut dconcat));
+        let dh: Vec<f32> = dconcat.chunks(h + n_in).flat_map(|row| row[..h].iter().copied()).collect();
         let mut dinput = vec![0.0f32; if dcodes.is_some() { batch * n_in } else { 0 }];
         self.head.backward(
-            &cache.head,
-            &mut dh,
+            &mut cache.head,
+            &dh,
             &mut grad.head,
             if dcodes.is_some() { Some(dinput.as_mut_slice()) } else { None },
         );
@@ -295,7 +294,7 @@ mod tests {
         let dout: Vec<f32> = (0..pts.len()).map(|i| i as f32 + 1.0).collect();
         let mut grad = d.zero_grad();
         let mut dz = vec![0.0; codes.len()];
-        d.backward(&cache, &dout, &mut grad, Some(&mut dz));
+        d.backward(&mut cache, &dout, &mut grad, Some(&mut dz));
         let h = 1e-3f32;
         for i in 0..codes.len() {
             let (mut p, mut m) = (codes.clone(), codes.clone());

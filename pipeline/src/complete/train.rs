@@ -132,7 +132,7 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
             dout.iter_mut().for_each(|g| *g *= inv_n);
             let mut grad = decoder.zero_grad();
             let mut dz = vec![0.0f32; rows * l];
-            decoder.backward(&cache, &dout, &mut grad, Some(&mut dz));
+            decoder.backward(&mut cache, &dout, &mut grad, Some(&mut dz));
             for ((p, g), st) in decoder.params_and_grads(&grad).into_iter().zip(weight_states.iter_mut()) {
                 t.adam.update(step, p, g, st, 0.0, false);
             }

@@ -107,9 +107,7 @@ pub fn load(path: &Path) -> Result<Trainer> {
     if header.cameras.len() != header.train_views.len() {
         return Err(bad("header: `cameras` and `train_views` differ in length".into()));
     }
-    if header.config.encoding.log2_table_size > 26 || header.config.occupancy.resolution > 1024 {
-        return Err(bad("header: config out of range".into()));
-    }
+    header.config.validate().map_err(|e| bad(format!("header: {e}")))?;
     let model = NerfModel::new(header.config.clone(), header.bound);
     let grid = OccupancyGrid::new(model.config.occupancy.resolution, header.bound);
     let mut trainer = Trainer::from_parts(model, grid, header.step, header.train_views, header.cameras);

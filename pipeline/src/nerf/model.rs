@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 /// | field | here | instant-ngp |
 /// |---|---|---|
 /// | `resolution` | 32 | 128 per cascade |
-/// | `update_interval` | 8 | 16 |
+/// | `update_interval` | 16 | 16 |
 /// | `decay` | 0.8 | 0.95 |
 /// | `min_optical_thickness` | 0.01 | 0.01 |
 /// | `warmup_steps` | 32 | 256 |
@@ -36,7 +36,7 @@ pub struct OccupancyConfig {
 
 impl Default for OccupancyConfig {
     fn default() -> Self {
-        OccupancyConfig { resolution: 32, update_interval: 8, decay: 0.8, min_optical_thickness: 0.01, warmup_steps: 32 }
+        OccupancyConfig { resolution: 32, update_interval: 16, decay: 0.8, min_optical_thickness: 0.01, warmup_steps: 32 }
     }
 }
 
@@ -137,6 +137,30 @@ impl Default for NerfConfig {
     }
 }
 
+impl NerfConfig {
+    /// Checks the fields a model cannot be built or trained with; names the first bad one.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        use crate::error::PipelineError;
+        let e = &self.encoding;
+        if e.levels == 0 || self.geo_features == 0 {
+            return Err(PipelineError::invalid("config", "encoding.levels and geo_features must be positive"));
+        }
+        if !crate::nn::SUPPORTED_FEATURES.contains(&e.features) {
+            return Err(PipelineError::invalid(
+                "config.encoding.features",
+                format!("{} features per entry; supported: {:?}", e.features, crate::nn::SUPPORTED_FEATURES),
+            ));
+        }
+        if e.log2_table_size > 26 {
+            return Err(PipelineError::invalid("config.encoding.log2_table_size", "must be at most 26"));
+        }
+        if self.occupancy.resolution == 0 || self.occupancy.resolution > 1024 {
+            return Err(PipelineError::invalid("config.occupancy.resolution", "must be in 1..=1024"));
+        }
+        Ok(())
+    }
+}
+
 /// The trainable parts of a NeRF and the scene bound they live in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NerfModel {
@@ -154,7 +178,8 @@ pub struct NerfModel {
     pub background: Mlp,
 }
 
-/// Forward state of a batch of samples, kept for the backward pass.
+/// Forward state of a batch of samples, kept for the backward pass. Reusing one cache across
+/// steps reuses its buffers (fresh multi-megabyte buffers every step cost page faults).
 #[derive(Debug, Clone, Default)]
 pub struct SampleCache {
     /// Unit-cube positions of the samples.
@@ -171,6 +196,9 @@ pub struct SampleCache {
     pub t_encoding: f64,
     /// Seconds spent in the MLPs.
     pub t_mlp: f64,
+    /// Scratch: SH of the directions, colour-MLP input rows, and the backward pass's gradients
+    /// w.r.t. colour input, geometric features and encoding.
+    scratch: [Vec<f32>; 5],
 }
 
 impl NerfModel {
@@ -220,8 +248,8 @@ impl NerfModel {
     }
 
     /// Adds ∂L/∂(background weights) to `grads` given ∂L/∂rgb (directions × 3).
-    pub fn background_backward(&self, cache: &MlpCache, mut drgb: Vec<f32>, grads: &mut [crate::nn::DenseGrad]) {
-        self.background.backward(cache, &mut drgb, grads, None);
+    pub fn background_backward(&self, cache: &mut MlpCache, drgb: &[f32], grads: &mut [crate::nn::DenseGrad]) {
+        self.background.backward(cache, drgb, grads, None);
     }
 
     /// Ray-marching step, m.
@@ -236,18 +264,20 @@ impl NerfModel {
         1.0 / self.bound.extent().max_element()
     }
 
-    /// σ (1/m) at world points, evaluating only the encoding and the density MLP.
+    /// σ (1/m) at world points, evaluating only the encoding and the density MLP; chunks of
+    /// points run in parallel, each with its own buffers.
     pub fn query_density(&self, points_world: &[glam::Vec3]) -> Vec<f32> {
-        let mut out = Vec::with_capacity(points_world.len());
-        for chunk in points_world.chunks(1 << 15) {
+        use rayon::prelude::*;
+        let (g, k) = (self.config.geo_features, self.density_scale());
+        let mut out = vec![0.0f32; points_world.len()];
+        out.par_chunks_mut(4096).zip(points_world.par_chunks(4096)).for_each(|(o, chunk)| {
             let unit: Vec<[f32; 3]> = chunk.iter().map(|p| self.bound.to_unit(*p).to_array()).collect();
             let mut enc = vec![0.0; unit.len() * self.encoding.n_outputs()];
             self.encoding.forward(&unit, &mut enc);
             let mut cache = MlpCache::default();
             self.density.forward(&enc, &mut cache);
-            let (g, k) = (self.config.geo_features, self.density_scale());
-            out.extend(cache.output.chunks(g).map(|r| k * Activation::TruncExp.value(r[0])));
-        }
+            o.iter_mut().zip(cache.output.chunks(g)).for_each(|(s, r)| *s = k * Activation::TruncExp.value(r[0]));
+        });
         out
     }
 
@@ -266,37 +296,39 @@ impl NerfModel {
         cache.sigma.clear();
         cache.sigma.extend(cache.density.output.chunks(g).map(|r| k * Activation::TruncExp.value(r[0])));
         let w = g + SH_OUTPUTS;
-        let mut input = vec![0.0f32; n * w];
-        let mut sh = vec![0.0f32; n * SH_OUTPUTS];
-        sh_forward(dirs, &mut sh);
+        let [sh, input, ..] = &mut cache.scratch;
+        sh.resize(n * SH_OUTPUTS, 0.0);
+        sh_forward(dirs, sh);
+        input.resize(n * w, 0.0);
         for ((row, geo), s) in input.chunks_mut(w).zip(cache.density.output.chunks(g)).zip(sh.chunks(SH_OUTPUTS)) {
             row[..g].copy_from_slice(geo);
             row[g..].copy_from_slice(s);
         }
-        self.color.forward(&input, &mut cache.color);
+        self.color.forward(input, &mut cache.color);
         cache.t_encoding += (t1 - t0).as_secs_f64();
         cache.t_mlp += t1.elapsed().as_secs_f64();
     }
 
     /// Backward pass from ∂L/∂σ and ∂L/∂rgb (samples × 3) into `grads`.
-    pub fn backward(&self, cache: &mut SampleCache, dsigma: &[f32], mut drgb: Vec<f32>, grads: &mut NerfGrads) {
+    pub fn backward(&self, cache: &mut SampleCache, dsigma: &[f32], drgb: &[f32], grads: &mut NerfGrads) {
         let g = self.config.geo_features;
         let w = g + SH_OUTPUTS;
         let n = dsigma.len();
         let t0 = std::time::Instant::now();
-        let mut dcolor_in = vec![0.0f32; n * w];
-        self.color.backward(&cache.color, &mut drgb, &mut grads.color, Some(&mut dcolor_in));
+        let [_, _, dcolor_in, dgeo, denc] = &mut cache.scratch;
+        dcolor_in.resize(n * w, 0.0);
+        self.color.backward(&mut cache.color, drgb, &mut grads.color, Some(dcolor_in));
         let k = self.density_scale();
-        let mut dgeo = vec![0.0f32; n * g];
+        dgeo.resize(n * g, 0.0);
         for (i, (dg, dc)) in dgeo.chunks_mut(g).zip(dcolor_in.chunks(w)).enumerate() {
             dg.copy_from_slice(&dc[..g]);
             let x = cache.density.output[i * g];
             dg[0] += dsigma[i] * k * Activation::TruncExp.derivative(x, cache.sigma[i]);
         }
-        let mut denc = vec![0.0f32; cache.encoded.len()];
-        self.density.backward(&cache.density, &mut dgeo, &mut grads.density, Some(&mut denc));
+        denc.resize(cache.encoded.len(), 0.0);
+        self.density.backward(&mut cache.density, dgeo, &mut grads.density, Some(denc));
         let t1 = std::time::Instant::now();
-        self.encoding.backward(&cache.unit, &denc, &mut grads.encoding);
+        self.encoding.backward(&cache.unit, denc, &mut grads.encoding);
         cache.t_mlp += (t1 - t0).as_secs_f64();
         cache.t_encoding += t1.elapsed().as_secs_f64();
     }
@@ -374,7 +406,7 @@ mod tests {
         let mut cache = SampleCache::default();
         m.forward(&pts, &dirs, &mut cache);
         let mut grads = m.zero_grad();
-        m.backward(&mut cache, &rs, rc.clone(), &mut grads);
+        m.backward(&mut cache, &rs, &rc, &mut grads);
         // Central differences at steps h and h/2; where they disagree the step crossed a ReLU kink
         // and the entry is skipped (counted, and only a few may be).
         let mut skipped = 0;

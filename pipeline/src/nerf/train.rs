@@ -70,6 +70,18 @@ pub struct Trainer {
     /// Cameras of the training views (kept with the model, for the density cloud's visibility test).
     pub cameras: Vec<Camera>,
     grads: Option<NerfGrads>,
+    buffers: StepBuffers,
+}
+
+/// Buffers one step fills and the next reuses.
+#[derive(Debug, Clone, Default)]
+struct StepBuffers {
+    samples: SampleCache,
+    background: crate::nn::MlpCache,
+    points: Vec<Vec3>,
+    dirs: Vec<[f32; 3]>,
+    dsigma: Vec<f32>,
+    drgb: Vec<f32>,
 }
 
 impl Trainer {
@@ -86,12 +98,7 @@ impl Trainer {
         if let Some(&bad) = train_views.iter().find(|&&v| v >= data.views.len()) {
             return Err(PipelineError::invalid("train_views", format!("view {bad} not in a data set of {}", data.views.len())));
         }
-        if config.encoding.levels == 0 || config.encoding.features == 0 || config.geo_features == 0 {
-            return Err(PipelineError::invalid("config", "levels, features and geo_features must be positive"));
-        }
-        if config.encoding.log2_table_size > 26 {
-            return Err(PipelineError::invalid("config.encoding.log2_table_size", "must be at most 26"));
-        }
+        config.validate()?;
         let model = NerfModel::new(config, bound);
         let grid = OccupancyGrid::new(model.config.occupancy.resolution, bound);
         let cameras = train_views.iter().map(|&v| data.views[v].camera.clone()).collect();
@@ -118,6 +125,7 @@ impl Trainer {
             train_views,
             cameras,
             grads: None,
+            buffers: StepBuffers::default(),
         }
     }
 
@@ -197,30 +205,33 @@ impl Trainer {
             offsets.push(offsets.last().copied().unwrap_or(0) + r.ts.len());
         }
         let n_samples = *offsets.last().unwrap_or(&0);
-        let mut points = Vec::with_capacity(n_samples);
-        let mut dirs = Vec::with_capacity(n_samples);
+        let buf = &mut self.buffers;
+        buf.points.clear();
+        buf.dirs.clear();
         for r in &rays {
             for &t in &r.ts {
-                points.push(r.ray.origin + t * r.ray.dir);
-                dirs.push(r.ray.dir.to_array());
+                buf.points.push(r.ray.origin + t * r.ray.dir);
+                buf.dirs.push(r.ray.dir.to_array());
             }
         }
         stats.t_march = t.elapsed().as_secs_f64();
 
         // Network forward.
-        let mut cache = SampleCache::default();
+        let cache = &mut buf.samples;
+        cache.t_encoding = 0.0;
+        cache.t_mlp = 0.0;
         if n_samples > 0 {
-            self.model.forward(&points, &dirs, &mut cache);
+            self.model.forward(&buf.points, &buf.dirs, cache);
         }
 
         // Learned background along every ray (used where `learned_bg`).
-        let mut bg_cache = crate::nn::MlpCache::default();
+        let bg_cache = &mut buf.background;
         let ray_dirs: Vec<[f32; 3]> = rays.iter().map(|r| r.ray.dir.to_array()).collect();
-        self.model.background_forward(&ray_dirs, &mut bg_cache);
+        self.model.background_forward(&ray_dirs, bg_cache);
 
         // Composite and its gradient, per ray.
         let t = Instant::now();
-        let rgb: Vec<[f32; 3]> = cache.color.output.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let (rgb, _) = cache.color.output[..3 * n_samples].as_chunks::<3>();
         let scale = 2.0 / (3.0 * n_rays as f32);
         let per_ray: Vec<(f32, Vec<f32>, Vec<[f32; 3]>, Vec3)> = rays
             .par_iter()
@@ -237,14 +248,14 @@ impl Trainer {
                 (err.length_squared(), ds, dc, dbg)
             })
             .collect();
-        let mut dsigma = Vec::with_capacity(n_samples);
-        let mut drgb = Vec::with_capacity(n_samples * 3);
+        buf.dsigma.clear();
+        buf.drgb.clear();
         let mut dbg = Vec::with_capacity(n_rays * 3);
         let mut sq = 0.0f64;
         for (e, ds, dc, db) in per_ray {
             sq += e as f64;
-            dsigma.extend_from_slice(&ds);
-            drgb.extend(dc.iter().flatten());
+            buf.dsigma.extend_from_slice(&ds);
+            buf.drgb.extend(dc.iter().flatten());
             dbg.extend_from_slice(&db.to_array());
         }
         stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
@@ -255,9 +266,9 @@ impl Trainer {
         let mut grads = self.grads.take().unwrap_or_else(|| self.model.zero_grad());
         grads.clear();
         if n_samples > 0 {
-            self.model.backward(&mut cache, &dsigma, drgb, &mut grads);
+            self.model.backward(cache, &buf.dsigma, &buf.drgb, &mut grads);
         }
-        self.model.background_backward(&bg_cache, dbg, &mut grads.background);
+        self.model.background_backward(bg_cache, &dbg, &mut grads.background);
         let t = Instant::now();
         let adam = &cfg.adam;
         adam.update(step, &mut self.model.encoding.params, &grads.encoding, &mut self.adam_encoding, 0.0, true);

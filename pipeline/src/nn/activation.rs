@@ -1,5 +1,4 @@
 //! Element-wise activations and their derivatives.
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Clamp of the exponent in [`Activation::TruncExp`]'s backward pass (instant-ngp's value).
@@ -59,16 +58,14 @@ impl Activation {
         }
     }
 
-    /// Writes `y[i] = f(x[i])`.
+    /// Writes `y[i] = f(x[i])` (sequential: the MLP calls it per chunk of rows).
     pub fn forward(self, x: &[f32], y: &mut [f32]) {
         assert_eq!(x.len(), y.len(), "Activation::forward sizes");
         if self == Activation::None {
             y.copy_from_slice(x);
             return;
         }
-        y.par_chunks_mut(8192).zip(x.par_chunks(8192)).for_each(|(yc, xc)| {
-            yc.iter_mut().zip(xc).for_each(|(y, &x)| *y = self.value(x));
-        });
+        y.iter_mut().zip(x).for_each(|(y, &x)| *y = self.value(x));
     }
 
     /// Turns `dy` (∂L/∂y) into ∂L/∂x in place, from the pre-activations `x` and outputs `y`.
@@ -77,11 +74,9 @@ impl Activation {
         if self == Activation::None {
             return;
         }
-        dy.par_chunks_mut(8192).zip(x.par_chunks(8192).zip(y.par_chunks(8192))).for_each(|(dc, (xc, yc))| {
-            for ((d, &x), &y) in dc.iter_mut().zip(xc).zip(yc) {
-                *d *= self.derivative(x, y);
-            }
-        });
+        for ((d, &x), &y) in dy.iter_mut().zip(x).zip(y) {
+            *d *= self.derivative(x, y);
+        }
     }
 }
 

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 /// Rows of a batch handled by one rayon task. Fixed, so that the summation order of weight
 /// gradients (chunk partials added in chunk order) is the same for every thread count.
-pub const BATCH_CHUNK: usize = 512;
+pub const BATCH_CHUNK: usize = 1024;
 
 /// C (m×n) ← α·A (m×k)·B (k×n) + β·C, all row-major unless the strides say otherwise.
 /// `a_t`/`b_t` read A/B transposed from row-major storage of the transposed matrix.

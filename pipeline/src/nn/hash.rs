@@ -92,42 +92,44 @@ pub struct HashEncoding {
     pub params: Vec<f32>,
 }
 
+/// Feature counts per entry the encoding supports (as tiny-cuda-nn's grid encoding).
+pub const SUPPORTED_FEATURES: [usize; 4] = [1, 2, 4, 8];
+
 /// The 8 corners of a point's cell on one level: table entries (relative to the level) and
 /// trilinear weights.
-#[inline]
+#[inline(always)]
 fn corners(res: u32, dense: bool, size: usize, p: [f32; 3]) -> ([usize; 8], [f32; 8]) {
-    let mut base = [0u32; 3];
-    let mut frac = [0f32; 3];
+    // Per axis: the two vertex coordinates' contributions to the index, and their weights.
+    let n1 = res as usize + 1;
+    let mut part = [[0usize; 2]; 3];
+    let mut wt = [[0f32; 2]; 3];
     for d in 0..3 {
         let pos = p[d].clamp(0.0, 1.0) * res as f32;
-        let i = (pos.floor() as u32).min(res - 1);
-        base[d] = i;
-        frac[d] = pos - i as f32;
+        // pos ≥ 0, so truncation is the floor (and avoids a libm call on baseline x86-64).
+        let i = (pos as u32).min(res - 1);
+        let frac = pos - i as f32;
+        wt[d] = [1.0 - frac, frac];
+        part[d] = if dense {
+            let stride = [1, n1, n1 * n1][d];
+            [i as usize * stride, (i as usize + 1) * stride]
+        } else {
+            let prime = [1u32, 2_654_435_761, 805_459_861][d];
+            [i.wrapping_mul(prime) as usize, (i + 1).wrapping_mul(prime) as usize]
+        };
     }
     let mut idx = [0usize; 8];
     let mut w = [0f32; 8];
-    let n1 = res as usize + 1;
     for c in 0..8 {
-        let mut weight = 1.0;
-        let mut v = [0u32; 3];
-        for d in 0..3 {
-            if c >> d & 1 == 1 {
-                v[d] = base[d] + 1;
-                weight *= frac[d];
-            } else {
-                v[d] = base[d];
-                weight *= 1.0 - frac[d];
-            }
-        }
-        idx[c] = if dense {
-            v[0] as usize + n1 * (v[1] as usize + n1 * v[2] as usize)
-        } else {
-            (v[0] ^ v[1].wrapping_mul(2_654_435_761) ^ v[2].wrapping_mul(805_459_861)) as usize & (size - 1)
-        };
-        w[c] = weight;
+        let (x, y, z) = (c & 1, c >> 1 & 1, c >> 2);
+        idx[c] = if dense { part[0][x] + part[1][y] + part[2][z] } else { (part[0][x] ^ part[1][y] ^ part[2][z]) & (size - 1) };
+        w[c] = wt[0][x] * wt[1][y] * wt[2][z];
     }
     (idx, w)
 }
+
+/// Points encoded together by one rayon task, level by level (so one level's table stays in
+/// cache while the task's points look it up).
+const POINT_CHUNK: usize = 1024;
 
 impl HashEncoding {
     /// Output width L·F.
@@ -137,22 +139,32 @@ impl HashEncoding {
 
     /// Encodes `points` (unit-cube coordinates) into `out` (points × L·F, row-major).
     pub fn forward(&self, points: &[[f32; 3]], out: &mut [f32]) {
+        assert_eq!(out.len(), points.len() * self.n_outputs(), "HashEncoding::forward output size");
+        match self.config.features {
+            1 => self.forward_f::<1>(points, out),
+            2 => self.forward_f::<2>(points, out),
+            4 => self.forward_f::<4>(points, out),
+            8 => self.forward_f::<8>(points, out),
+            f => panic!("HashEncoding: {f} features per entry (supported: {SUPPORTED_FEATURES:?})"),
+        }
+    }
+
+    fn forward_f<const F: usize>(&self, points: &[[f32; 3]], out: &mut [f32]) {
         let width = self.n_outputs();
-        let nf = self.config.features;
-        assert_eq!(out.len(), points.len() * width, "HashEncoding::forward output size");
-        out.par_chunks_mut(256 * width).zip(points.par_chunks(256)).for_each(|(oc, pc)| {
-            for (row, p) in oc.chunks_mut(width).zip(pc) {
-                for (l, &res) in self.resolutions.iter().enumerate() {
-                    let (idx, w) = corners(res, self.dense[l], self.level_sizes[l], *p);
-                    let table = &self.params[self.offsets[l] * nf..self.offsets[l + 1] * nf];
-                    let o = &mut row[l * nf..(l + 1) * nf];
-                    o.iter_mut().for_each(|v| *v = 0.0);
+        out.par_chunks_mut(POINT_CHUNK * width).zip(points.par_chunks(POINT_CHUNK)).for_each(|(oc, pc)| {
+            for (l, &res) in self.resolutions.iter().enumerate() {
+                let (dense, size) = (self.dense[l], self.level_sizes[l]);
+                let table = &self.params[self.offsets[l] * F..self.offsets[l + 1] * F];
+                for (row, p) in oc.chunks_exact_mut(width).zip(pc) {
+                    let (idx, w) = corners(res, dense, size, *p);
+                    let mut acc = [0.0f32; F];
                     for c in 0..8 {
-                        let e = &table[idx[c] * nf..idx[c] * nf + nf];
-                        for f in 0..nf {
-                            o[f] += w[c] * e[f];
+                        let e = &table[idx[c] * F..idx[c] * F + F];
+                        for f in 0..F {
+                            acc[f] += w[c] * e[f];
                         }
                     }
+                    row[l * F..(l + 1) * F].copy_from_slice(&acc);
                 }
             }
         });
@@ -162,28 +174,37 @@ impl HashEncoding {
     /// ∂L/∂out `dout` (points × L·F). Levels run in parallel, each summing its points in order, so
     /// the result does not depend on the thread count.
     pub fn backward(&self, points: &[[f32; 3]], dout: &[f32], grad: &mut [f32]) {
-        let width = self.n_outputs();
-        let nf = self.config.features;
-        assert_eq!(dout.len(), points.len() * width, "HashEncoding::backward gradient size");
+        assert_eq!(dout.len(), points.len() * self.n_outputs(), "HashEncoding::backward gradient size");
         assert_eq!(grad.len(), self.params.len(), "HashEncoding::backward table-gradient size");
+        match self.config.features {
+            1 => self.backward_f::<1>(points, dout, grad),
+            2 => self.backward_f::<2>(points, dout, grad),
+            4 => self.backward_f::<4>(points, dout, grad),
+            8 => self.backward_f::<8>(points, dout, grad),
+            f => panic!("HashEncoding: {f} features per entry (supported: {SUPPORTED_FEATURES:?})"),
+        }
+    }
+
+    fn backward_f<const F: usize>(&self, points: &[[f32; 3]], dout: &[f32], grad: &mut [f32]) {
+        let width = self.n_outputs();
         let mut levels: Vec<(usize, &mut [f32])> = Vec::with_capacity(self.resolutions.len());
         let mut rest = grad;
         for l in 0..self.resolutions.len() {
-            let (head, tail) = rest.split_at_mut(self.level_sizes[l] * nf);
+            let (head, tail) = rest.split_at_mut(self.level_sizes[l] * F);
             levels.push((l, head));
             rest = tail;
         }
         levels.into_par_iter().for_each(|(l, g)| {
-            let res = self.resolutions[l];
-            for (b, p) in points.iter().enumerate() {
-                let d = &dout[b * width + l * nf..b * width + (l + 1) * nf];
+            let (res, dense, size) = (self.resolutions[l], self.dense[l], self.level_sizes[l]);
+            for (p, row) in points.iter().zip(dout.chunks_exact(width)) {
+                let d: [f32; F] = std::array::from_fn(|f| row[l * F + f]);
                 if d.iter().all(|v| *v == 0.0) {
                     continue;
                 }
-                let (idx, w) = corners(res, self.dense[l], self.level_sizes[l], *p);
+                let (idx, w) = corners(res, dense, size, *p);
                 for c in 0..8 {
-                    let e = &mut g[idx[c] * nf..idx[c] * nf + nf];
-                    for f in 0..nf {
+                    let e = &mut g[idx[c] * F..idx[c] * F + F];
+                    for f in 0..F {
                         e[f] += w[c] * d[f];
                     }
                 }

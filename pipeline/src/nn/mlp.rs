@@ -1,7 +1,14 @@
 //! Multilayer perceptrons: a stack of [`Dense`] layers with one hidden activation and one output
 //! activation, forward with a cache and backward into per-layer gradients.
+//!
+//! A batch runs in chunks of [`BATCH_CHUNK`] rows, one rayon task per chunk taking its rows
+//! through every layer (as tiny-cuda-nn's fused MLPs keep a block of rows on chip): a chunk's
+//! intermediate rows stay in the core's cache instead of each layer streaming the whole batch
+//! through memory. Weight gradients are summed over chunks in chunk order, so results do not
+//! depend on the thread count.
 use super::activation::Activation;
-use super::dense::{Dense, DenseGrad};
+use super::dense::{BATCH_CHUNK, Dense, DenseGrad};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Shape of an MLP.
@@ -45,7 +52,7 @@ pub struct Mlp {
 }
 
 /// What the forward pass keeps for the backward pass: for each layer its input rows, its
-/// pre-activations and the final outputs.
+/// pre-activations and the final outputs. Reusing one cache across batches reuses its buffers.
 #[derive(Debug, Clone, Default)]
 pub struct MlpCache {
     /// `inputs[i]`: rows entering layer i (batch × layer.n_in).
@@ -54,6 +61,8 @@ pub struct MlpCache {
     pub pre: Vec<Vec<f32>>,
     /// Final outputs after the output activation (batch × n_out).
     pub output: Vec<f32>,
+    /// Scratch of the backward pass (gradients between layers).
+    pub scratch: Vec<f32>,
 }
 
 impl Mlp {
@@ -73,39 +82,99 @@ impl Mlp {
 
     /// Forward pass of `x` (batch × n_in, row-major); the result is `cache.output`.
     pub fn forward(&self, x: &[f32], cache: &mut MlpCache) {
+        let n = self.layers.len();
         let batch = x.len() / self.config.n_in;
-        cache.inputs.resize(self.layers.len(), Vec::new());
-        cache.pre.resize(self.layers.len(), Vec::new());
+        cache.inputs.resize(n, Vec::new());
+        cache.pre.resize(n, Vec::new());
         cache.inputs[0].clear();
         cache.inputs[0].extend_from_slice(x);
         for (i, layer) in self.layers.iter().enumerate() {
             cache.pre[i].resize(batch * layer.n_out, 0.0);
-            layer.forward(&cache.inputs[i], &mut cache.pre[i]);
-            let out = if i + 1 < self.layers.len() { &mut cache.inputs[i + 1] } else { &mut cache.output };
-            out.resize(batch * layer.n_out, 0.0);
-            self.activation_of(i).forward(&cache.pre[i], out);
-        }
-    }
-
-    /// Backward pass: `dout` is ∂L/∂output (batch × n_out, consumed as scratch). Adds parameter
-    /// gradients into `grads` and, when `dx` is given, writes ∂L/∂x into it.
-    pub fn backward(&self, cache: &MlpCache, dout: &mut Vec<f32>, grads: &mut [DenseGrad], dx: Option<&mut [f32]>) {
-        let n = self.layers.len();
-        let mut dx = dx;
-        let mut dcur = std::mem::take(dout);
-        for i in (0..n).rev() {
-            let y = if i + 1 < n { &cache.inputs[i + 1] } else { &cache.output };
-            self.activation_of(i).backward(&cache.pre[i], y, &mut dcur);
-            if i > 0 {
-                let mut dprev = vec![0.0; cache.inputs[i].len()];
-                self.layers[i].backward(&cache.inputs[i], &dcur, Some(&mut dprev), &mut grads[i]);
-                dcur = dprev;
-            } else {
-                self.layers[0].backward(&cache.inputs[0], &dcur, dx.take(), &mut grads[0]);
+            if i + 1 < n {
+                cache.inputs[i + 1].resize(batch * layer.n_out, 0.0);
             }
         }
-        *dout = dcur;
+        cache.output.resize(batch * self.config.n_out, 0.0);
+        // Per chunk: the rows of every layer's pre-activation and output.
+        let n_chunks = batch.div_ceil(BATCH_CHUNK);
+        let mut chunks: Vec<(Vec<&mut [f32]>, Vec<&mut [f32]>)> = (0..n_chunks).map(|_| (Vec::new(), Vec::new())).collect();
+        let (first, rest) = cache.inputs.split_first_mut().expect("an MLP has at least one layer");
+        let outputs = rest.iter_mut().chain(std::iter::once(&mut cache.output));
+        for ((layer, pre), out) in self.layers.iter().zip(cache.pre.iter_mut()).zip(outputs) {
+            for (c, rows) in pre.chunks_mut(BATCH_CHUNK * layer.n_out).enumerate() {
+                chunks[c].0.push(rows);
+            }
+            for (c, rows) in out.chunks_mut(BATCH_CHUNK * layer.n_out).enumerate() {
+                chunks[c].1.push(rows);
+            }
+        }
+        let x0: &[f32] = first;
+        chunks.into_par_iter().enumerate().for_each(|(c, (mut pre, mut out))| {
+            for i in 0..n {
+                let (done, todo) = out.split_at_mut(i);
+                let input: &[f32] = if i == 0 { chunk_rows(x0, c, self.config.n_in) } else { done[i - 1] };
+                self.layers[i].forward(input, pre[i]);
+                self.activation_of(i).forward(pre[i], todo[0]);
+            }
+        });
     }
+
+    /// Backward pass: `dout` is ∂L/∂output (batch × n_out). Adds parameter gradients into
+    /// `grads` and, when `dx` is given, writes ∂L/∂x into it.
+    pub fn backward(&self, cache: &mut MlpCache, dout: &[f32], grads: &mut [DenseGrad], dx: Option<&mut [f32]>) {
+        let n = self.layers.len();
+        let batch = dout.len() / self.config.n_out;
+        let width = self.layers.iter().map(|l| l.n_in.max(l.n_out)).max().unwrap_or(0);
+        cache.scratch.resize(2 * batch * width, 0.0);
+        let n_chunks = batch.div_ceil(BATCH_CHUNK);
+        let mut dx_chunks: Vec<Option<&mut [f32]>> = match dx {
+            Some(dx) => dx.chunks_mut(BATCH_CHUNK * self.config.n_in).map(Some).collect(),
+            None => (0..n_chunks).map(|_| None).collect(),
+        };
+        dx_chunks.resize_with(n_chunks, || None);
+        let (inputs, pre, output) = (&cache.inputs, &cache.pre, &cache.output);
+        let scratch = cache.scratch.as_mut_slice();
+        let partials: Vec<Vec<DenseGrad>> = scratch
+            .par_chunks_mut(2 * BATCH_CHUNK * width)
+            .zip(dx_chunks)
+            .enumerate()
+            .map(|(c, (buf, mut dx_c))| {
+                let rows = chunk_rows(dout, c, self.config.n_out).len() / self.config.n_out;
+                let mut g = self.zero_grad();
+                let (mut cur, mut next) = buf.split_at_mut(rows * width);
+                let mut len = rows * self.config.n_out;
+                cur[..len].copy_from_slice(chunk_rows(dout, c, self.config.n_out));
+                for i in (0..n).rev() {
+                    let layer = &self.layers[i];
+                    let y = if i + 1 < n { &inputs[i + 1] } else { output };
+                    let pre_c = chunk_rows(&pre[i], c, layer.n_out);
+                    self.activation_of(i).backward(pre_c, chunk_rows(y, c, layer.n_out), &mut cur[..len]);
+                    let x_c = chunk_rows(&inputs[i], c, layer.n_in);
+                    if i > 0 {
+                        let prev = rows * layer.n_in;
+                        layer.backward(x_c, &cur[..len], Some(&mut next[..prev]), &mut g[i]);
+                        std::mem::swap(&mut cur, &mut next);
+                        len = prev;
+                    } else {
+                        layer.backward(x_c, &cur[..len], dx_c.take(), &mut g[0]);
+                    }
+                }
+                g
+            })
+            .collect();
+        for g in partials {
+            for (total, part) in grads.iter_mut().zip(&g) {
+                total.weights.iter_mut().zip(&part.weights).for_each(|(t, p)| *t += p);
+                total.bias.iter_mut().zip(&part.bias).for_each(|(t, p)| *t += p);
+            }
+        }
+    }
+}
+
+/// Rows `c·BATCH_CHUNK ..` (at most `BATCH_CHUNK` of them) of a row-major batch of `width` columns.
+fn chunk_rows(v: &[f32], c: usize, width: usize) -> &[f32] {
+    let start = (c * BATCH_CHUNK * width).min(v.len());
+    &v[start..((c + 1) * BATCH_CHUNK * width).min(v.len())]
 }
 
 #[cfg(test)]
@@ -135,9 +204,9 @@ mod tests {
         let mut cache = MlpCache::default();
         mlp.forward(&x, &mut cache);
         let mut grads = mlp.zero_grad();
-        let mut dout = r.clone();
+        let dout = r.clone();
         let mut dx = vec![0.0; x.len()];
-        mlp.backward(&cache, &mut dout, &mut grads, Some(&mut dx));
+        mlp.backward(&mut cache, &dout, &mut grads, Some(&mut dx));
         let h = 1e-2f32;
         for l in 0..mlp.layers.len() {
             for i in 0..mlp.layers[l].weights.len() {

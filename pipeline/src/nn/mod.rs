@@ -12,6 +12,6 @@ pub mod sh;
 pub use activation::Activation;
 pub use adam::{AdamConfig, AdamState};
 pub use dense::{Dense, DenseGrad};
-pub use hash::{HashEncoding, HashEncodingConfig};
+pub use hash::{HashEncoding, HashEncodingConfig, SUPPORTED_FEATURES};
 pub use mlp::{Mlp, MlpCache, MlpConfig};
 pub use sh::{SH_OUTPUTS, sh_backward, sh_forward};
