@@ -1,55 +1,17 @@
 //! The benchmark end to end: the smoke config with its physical sanity checks, resuming an
 //! interrupted run, and config errors caught before any work.
+mod common;
+
+use common::{bin, config_path, method, object, read, row, tmp};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_glassgrasp"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gg-bench-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&d).ok();
-    d
-}
-
-fn config_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(name)
-}
-
-fn read(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
-}
-
-/// The summary row of (method, kind).
-fn row<'a>(r: &'a Value, method: &str, kind: &str) -> &'a Value {
-    r["summary"]["rows"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|x| x["method"] == method && x["kind"] == kind)
-        .unwrap_or_else(|| panic!("no row {method}/{kind}"))
-}
-
-/// The result of `method` in the first scene.
-fn method<'a>(r: &'a Value, method: &str) -> &'a Value {
-    r["scenes"][0]["methods"].as_array().unwrap().iter().find(|m| m["method"] == method).unwrap()
-}
-
-/// The object result of `kind` under `method` in the first scene.
-fn object<'a>(r: &'a Value, m: &str, kind: &str) -> &'a Value {
-    method(r, m)["objects"].as_array().unwrap().iter().find(|o| o["kind"] == kind).unwrap()
-}
 
 #[test]
 fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
     let out = tmp("smoke");
-    let o = bin().args(["bench", "run", "--config"]).arg(config_path("smoke.toml")).arg("--out").arg(&out).output().unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "bench run failed:\n{}\n{stderr}", String::from_utf8_lossy(&o.stdout));
-    let r = read(&out.join("results.json"));
+    let r = common::bench_run(&config_path("smoke.toml"), &out);
     assert_eq!(r["schema_version"], 1);
     for m in ["truth", "sensor"] {
         assert!(method(&r, m)["error"].is_null(), "{m} failed: {}", method(&r, m)["error"]);
