@@ -58,7 +58,7 @@ struct TrainArgs {
     /// Save a checkpoint every this many steps (0: only at the end).
     #[arg(long, default_value_t = 0)]
     save_every: u64,
-    /// Print one line per this many steps (step, training seconds, batch loss and PSNR, rays,
+    /// Print one line per this many steps (step, training seconds, batch loss and PSNR, distortion, rays,
     /// samples, grid occupancy; 0: none), for studying convergence.
     #[arg(long, default_value_t = 0)]
     log_every: u64,
@@ -240,12 +240,13 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         if a.log_every > 0 && (done % a.log_every == 0 || done == 1) {
             bar.suspend(|| {
                 eprintln!(
-                    "step {:>6} {:>7.1} s  loss {:.5} (ema {:.5}, {:.2} dB)  rays {:>5} samples {:>6} occ {:.3}",
+                    "step {:>6} {:>7.1} s  loss {:.5} (ema {:.5}, {:.2} dB)  distortion {:.5}  rays {:>5} samples {:>6} occ {:.3}",
                     s.step,
                     train_s,
                     s.loss,
                     ema_loss.unwrap_or(s.loss),
                     -10.0 * ema_loss.unwrap_or(s.loss).max(1e-10).log10(),
+                    s.distortion,
                     s.rays,
                     s.samples,
                     trainer.grid.occupancy()

@@ -9,14 +9,17 @@ use serde::{Deserialize, Serialize};
 ///
 /// Defaults next to instant-ngp's: a CPU run lasts hundreds to a few thousand steps, not 35 000,
 /// so the grid is coarser (each update queries every cell: 32³ cells cost as much as two training
-/// batches, 64³ cells as sixteen, which took half of every step) and its history shorter.
+/// batches, 64³ cells as sixteen, which took half of every step) and its history shorter. The
+/// threshold is instant-ngp's density threshold: its 0.01 applies to its step of 1/1024 of the
+/// bound's diagonal, ours is 4× longer (see `steps_per_diagonal`), so σ·Δt > 0.04 is the same σ.
+/// At 0.01 the fog of a short run (σ ≈ 3–10 /m) kept every cell occupied on the default scene.
 ///
 /// | field | here | instant-ngp |
 /// |---|---|---|
 /// | `resolution` | 32 | 128 per cascade |
 /// | `update_interval` | 16 | 16 |
 /// | `decay` | 0.8 | 0.95 |
-/// | `min_optical_thickness` | 0.01 | 0.01 |
+/// | `min_optical_thickness` | 0.04 | 0.01 |
 /// | `warmup_steps` | 32 | 256 |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -36,7 +39,7 @@ pub struct OccupancyConfig {
 
 impl Default for OccupancyConfig {
     fn default() -> Self {
-        OccupancyConfig { resolution: 32, update_interval: 16, decay: 0.8, min_optical_thickness: 0.01, warmup_steps: 32 }
+        OccupancyConfig { resolution: 32, update_interval: 16, decay: 0.8, min_optical_thickness: 0.04, warmup_steps: 32 }
     }
 }
 
@@ -69,6 +72,7 @@ pub enum BackgroundMode {
 /// | `occupancy` | see [`OccupancyConfig`] | | |
 /// | `background` | learned after 30 random-background steps | random (synthetic data) or a learned environment map | our images see desk and sky beyond the bound |
 /// | `adam` | lr 1e-2, β 0.9/0.99, ε 1e-15 | same | decay scaled to short runs, see [`AdamConfig`] |
+/// | `distortion_weight` | 0 (off) | none | Mip-NeRF 360 uses 0.01; see the field |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NerfConfig {
@@ -109,6 +113,13 @@ pub struct NerfConfig {
     /// that density should stop: a learned background from step 1 left the smoke run's density
     /// below σ = 10 /m everywhere after 40 steps (an empty density cloud).
     pub background_warmup_steps: u64,
+    /// Weight λ of the distortion loss (Mip-NeRF 360; see [`super::render::distortion_backward`]),
+    /// added to the colour MSE as λ × its mean over the batch's rays; 0 (the default) turns it
+    /// off, as in instant-ngp. It pulls each ray's weight together. On the default scene in 2000
+    /// steps even λ = 0.01 cost 3.7 dB of held-out PSNR and doubled the depth errors: Adam
+    /// normalises each parameter's step, so the loss's small but consistent push outweighs the
+    /// noisy colour gradient of a short run's few rays per step.
+    pub distortion_weight: f32,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
 }
@@ -132,6 +143,7 @@ impl Default for NerfConfig {
             min_transmittance: 1e-4,
             background: BackgroundMode::Learned,
             background_warmup_steps: 30,
+            distortion_weight: 0.0,
             seed: 42,
         }
     }
@@ -153,6 +165,9 @@ impl NerfConfig {
         }
         if e.log2_table_size > 26 {
             return Err(PipelineError::invalid("config.encoding.log2_table_size", "must be at most 26"));
+        }
+        if !(self.distortion_weight >= 0.0 && self.distortion_weight.is_finite()) {
+            return Err(PipelineError::invalid("config.distortion_weight", "must be finite and non-negative"));
         }
         if self.occupancy.resolution == 0 || self.occupancy.resolution > 1024 {
             return Err(PipelineError::invalid("config.occupancy.resolution", "must be in 1..=1024"));

@@ -116,6 +116,69 @@ pub fn composite_backward(
     }
 }
 
+/// The distortion loss of Mip-NeRF 360 (Barron et al. 2022) on one ray's sample weights, and
+/// its gradient: L = Σᵢ Σⱼ wᵢwⱼ|sᵢ − sⱼ| + δ/3 · Σᵢ wᵢ², with sᵢ = tᵢ / `length` and δ = dt / `length`
+/// (ray parameters in units of `length`, the bound's diagonal, so the weight of the loss does not
+/// depend on the scene's scale). It is small when a ray's weight sits in one short interval (a
+/// surface) and large when it is spread along the ray (fog, floaters in front of a surface).
+///
+/// The light that passes the bound counts as one more weight, T_end at the point `t_far` (where
+/// the ray leaves the bound; no self term): Mip-NeRF 360 spans the whole ray, and without this term the loss is
+/// smallest for an empty bound whose background explains every pixel.
+///
+/// Adds `scale`·∂L/∂σᵢ to `dsigma` for the `used` samples and returns L. With
+/// gᵢ = ∂L/∂wᵢ = 2·Σⱼ wⱼ|sᵢ − sⱼ| + 2δ/3·wᵢ (prefix sums make it O(n)) and wᵢ = Tᵢ(1 − e^(−σᵢ dt)),
+/// ∂L/∂σᵢ = dt·(Tᵢ₊₁gᵢ − Σₖ>ᵢ gₖwₖ), the sum including the background weight.
+#[allow(clippy::too_many_arguments)]
+pub fn distortion_backward(
+    sigma: &[f32],
+    ts: &[f32],
+    t_far: f32,
+    dt: f32,
+    length: f32,
+    used: usize,
+    scale: f32,
+    dsigma: &mut [f32],
+) -> f32 {
+    let n = used.min(sigma.len());
+    let (inv, delta) = (1.0 / length, dt / length);
+    // Weights, ray parameters (units of `length`) and T after each sample; the background last.
+    let mut w = Vec::with_capacity(n + 1);
+    let mut s = Vec::with_capacity(n + 1);
+    let mut t_next = Vec::with_capacity(n);
+    let mut trans = 1.0f32;
+    for (&sig, &t) in sigma[..n].iter().zip(ts) {
+        let keep = (-sig * dt).exp();
+        w.push(trans * (1.0 - keep));
+        s.push(t * inv);
+        trans *= keep;
+        t_next.push(trans);
+    }
+    w.push(trans);
+    s.push(t_far * inv);
+    // Σⱼ wⱼ|sᵢ − sⱼ| = sᵢ·W<ᵢ − S<ᵢ + S>ᵢ − sᵢ·W>ᵢ, with W and S the sums of w and w·s.
+    let (w_all, s_all) = w.iter().zip(&s).fold((0.0f32, 0.0f32), |(a, b), (wi, si)| (a + wi, b + wi * si));
+    let (mut w_before, mut s_before) = (0.0f32, 0.0f32);
+    let mut loss = 0.0f32;
+    let mut g = Vec::with_capacity(n + 1);
+    for (i, (&wi, &si)) in w.iter().zip(&s).enumerate() {
+        let (w_after, s_after) = (w_all - w_before - wi, s_all - s_before - wi * si);
+        let spread = si * w_before - s_before + s_after - si * w_after;
+        // The background is a point at the far end: no interval, no self term.
+        let own = if i < n { delta / 3.0 } else { 0.0 };
+        loss += wi * spread + own * wi * wi;
+        g.push(2.0 * spread + 2.0 * own * wi);
+        w_before += wi;
+        s_before += wi * si;
+    }
+    let mut suffix = g[n] * w[n]; // Σₖ>ᵢ gₖwₖ, starting with the background's
+    for i in (0..n).rev() {
+        dsigma[i] += scale * dt * (t_next[i] * g[i] - suffix);
+        suffix += g[i] * w[i];
+    }
+    loss
+}
+
 /// What an inference render of one ray gives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RayRender {
@@ -319,6 +382,35 @@ mod tests {
                 assert!((fd - dc[i][c] as f64).abs() < 1e-4 + 1e-2 * fd.abs(), "dc[{i}][{c}]: fd {fd} vs {}", dc[i][c]);
             }
         }
+    }
+
+    #[test]
+    fn distortion_gradient_matches_finite_differences() {
+        let n = 10;
+        let sigma: Vec<f32> = (0..n).map(|i| 2.0 + 30.0 * scenes::rng::uniform(3, &[i])).collect();
+        let ts: Vec<f32> = (0..n).map(|i| 0.2 + 0.01 * i as f32).collect();
+        let (dt, length, far) = (0.01, 0.8, 0.5);
+        let loss = |s: &[f32]| distortion_backward(s, &ts, far, dt, length, n as usize, 0.0, &mut vec![0.0; n as usize]) as f64;
+        let mut ds = vec![0.0; n as usize];
+        distortion_backward(&sigma, &ts, far, dt, length, n as usize, 1.0, &mut ds);
+        for i in 0..n as usize {
+            let h = 1e-2;
+            let (mut p, mut m) = (sigma.clone(), sigma.clone());
+            p[i] += h;
+            m[i] -= h;
+            let fd = (loss(&p) - loss(&m)) / (2.0 * h as f64);
+            assert!((fd - ds[i] as f64).abs() < 1e-6 + 1e-2 * fd.abs(), "dσ[{i}]: fd {fd} vs {}", ds[i]);
+        }
+        // Known values, δ = dt/length: an opaque sample leaves only its self term δ/3; half the
+        // light stopped at s = 0.1/length and half passing to the far end 0.5/length adds 2·¼·0.4/length.
+        let one = distortion_backward(&[1e4], &[0.5], 0.9, dt, length, 1, 0.0, &mut [0.0]);
+        assert!((one - dt / length / 3.0).abs() < 1e-6, "{one}");
+        let k = (0.5f32).ln().abs() / dt; // α = ½
+        let half = distortion_backward(&[k], &[0.1], 0.5, dt, length, 1, 0.0, &mut [0.0]);
+        let want = 2.0 * 0.25 * (0.4 / length) + dt / length / 3.0 * 0.25;
+        assert!((half - want).abs() < 1e-5, "{half} vs {want}");
+        // An empty bound costs nothing: all the light reaches the background.
+        assert!(distortion_backward(&[0.0; 3], &[0.1, 0.2, 0.3], 0.5, dt, length, 3, 0.0, &mut [0.0; 3]) < 1e-6);
     }
 
     #[test]

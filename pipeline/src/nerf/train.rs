@@ -9,7 +9,7 @@
 use super::data::{Aabb, Dataset};
 use super::model::{BackgroundMode, NerfConfig, NerfGrads, NerfModel, SampleCache};
 use super::occupancy::OccupancyGrid;
-use super::render::{Ray, composite, composite_backward, march};
+use super::render::{Ray, composite, composite_backward, distortion_backward, march};
 use crate::error::{PipelineError, Result};
 use crate::nn::AdamState;
 use glam::{Vec2, Vec3};
@@ -24,6 +24,8 @@ pub struct StepStats {
     pub step: u64,
     /// Mean squared colour error of the batch.
     pub loss: f32,
+    /// Mean distortion loss of the batch's rays (before its weight).
+    pub distortion: f32,
     /// PSNR of the batch, dB.
     pub psnr: f32,
     /// Rays in the batch.
@@ -173,6 +175,7 @@ impl Trainer {
             bg: Vec3,
             learned_bg: bool,
             ts: Vec<f32>,
+            t_far: f32,
         }
         let rays: Vec<TrainRay> = (0..n_rays)
             .into_par_iter()
@@ -193,10 +196,12 @@ impl Trainer {
                 let target = Vec3::new(c[0], c[1], c[2]) * c[3] + bg * (1.0 - c[3]);
                 let learned_bg = cfg.background == BackgroundMode::Learned && step > cfg.background_warmup_steps && c[3] >= 1.0;
                 let mut ts = Vec::new();
+                let mut t_far = 0.0;
                 if let Some((a, b)) = bound.intersect(ray.origin, ray.dir) {
                     march(&ray, &self.grid, a + u(6) * dt, b, dt, max, &mut ts);
+                    t_far = b;
                 }
-                TrainRay { ray, target, bg, learned_bg, ts }
+                TrainRay { ray, target, bg, learned_bg, ts, t_far }
             })
             .collect();
         let mut offsets = Vec::with_capacity(rays.len() + 1);
@@ -233,7 +238,8 @@ impl Trainer {
         let t = Instant::now();
         let (rgb, _) = cache.color.output[..3 * n_samples].as_chunks::<3>();
         let scale = 2.0 / (3.0 * n_rays as f32);
-        let per_ray: Vec<(f32, Vec<f32>, Vec<[f32; 3]>, Vec3)> = rays
+        let (diagonal, lambda) = (bound.diagonal(), cfg.distortion_weight / n_rays as f32);
+        let per_ray: Vec<(f32, f32, Vec<f32>, Vec<[f32; 3]>, Vec3)> = rays
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
@@ -244,21 +250,28 @@ impl Trainer {
                 let mut ds = vec![0.0; b - a];
                 let mut dc = vec![[0.0; 3]; b - a];
                 composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, err * scale, &mut ds, &mut dc);
+                let dist = if lambda > 0.0 {
+                    distortion_backward(&cache.sigma[a..b], &r.ts, r.t_far, dt, diagonal, res.used, lambda, &mut ds)
+                } else {
+                    0.0
+                };
                 let dbg = if r.learned_bg { err * scale * res.transmittance } else { Vec3::ZERO };
-                (err.length_squared(), ds, dc, dbg)
+                (err.length_squared(), dist, ds, dc, dbg)
             })
             .collect();
         buf.dsigma.clear();
         buf.drgb.clear();
         let mut dbg = Vec::with_capacity(n_rays * 3);
-        let mut sq = 0.0f64;
-        for (e, ds, dc, db) in per_ray {
+        let (mut sq, mut dist) = (0.0f64, 0.0f64);
+        for (e, d, ds, dc, db) in per_ray {
             sq += e as f64;
+            dist += d as f64;
             buf.dsigma.extend_from_slice(&ds);
             buf.drgb.extend(dc.iter().flatten());
             dbg.extend_from_slice(&db.to_array());
         }
         stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
+        stats.distortion = (dist / n_rays as f64) as f32;
         stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
         stats.t_composite = t.elapsed().as_secs_f64();
 
