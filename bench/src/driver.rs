@@ -402,17 +402,19 @@ fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::R
         let voxel = job.config.cloud.voxel_m;
         let cloud = if voxel > 0.0 { raw.voxel_down_sample(voxel)?.0 } else { raw };
         let labels = attribute(&cloud.points, &surfaces)?;
-        let mut per_kind: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        let mut per_kind: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
         for (i, o) in scene.objects.iter().enumerate() {
             if !o.is_transparent() {
                 continue;
             }
             let mine: Vec<Vec3> = cloud.points.iter().zip(&labels).filter(|(_, l)| **l == Some(i)).map(|(p, _)| *p).collect();
             let m = metrics::reconstruction(&mine, &surfaces[i])?;
-            per_kind.entry(o.shape.kind().to_string()).or_default().push(m.completeness[1]);
+            per_kind.entry(o.shape.kind().to_string()).or_default().push((m.completeness[1], m.accuracy[1]));
         }
-        let completeness_5mm = per_kind.into_iter().map(|(k, v)| (k, v.iter().sum::<f64>() / v.len() as f64)).collect();
-        points.push(SigmaPoint { sigma: *s, points: cloud.len(), completeness_5mm });
+        let mean = |v: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
+        let completeness_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.0))).collect();
+        let accuracy_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.1))).collect();
+        points.push(SigmaPoint { sigma: *s, points: cloud.len(), completeness_5mm, accuracy_5mm });
     }
     Ok(points)
 }

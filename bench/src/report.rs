@@ -5,6 +5,7 @@ use crate::config::Method;
 use crate::results::{KindSummary, PAPER_TABLE1, PAPER_TABLE2, Results};
 use anyhow::Context;
 use base64::Engine;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// One piece of the report.
@@ -24,6 +25,32 @@ fn pct(v: Option<f64>) -> String {
 }
 fn num(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |x| format!("{x:.digits$}"))
+}
+
+/// The σ sweep per (σ, glass kind), completeness and accuracy averaged over scenes.
+fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
+    let mut sums: BTreeMap<(u32, String), (f64, f64, usize, usize)> = BTreeMap::new();
+    for p in r.scenes.iter().flat_map(|s| &s.sigma_sweep) {
+        for (kind, c) in &p.completeness_5mm {
+            let e = sums.entry((p.sigma.to_bits(), kind.clone())).or_default();
+            e.0 += c;
+            e.2 += 1;
+            if let Some(a) = p.accuracy_5mm.get(kind) {
+                e.1 += a;
+                e.3 += 1;
+            }
+        }
+    }
+    let mut rows: Vec<(f32, Vec<String>)> = sums
+        .into_iter()
+        .map(|((bits, kind), (c, a, nc, na))| {
+            let sigma = f32::from_bits(bits);
+            let acc = (na > 0).then(|| a / na as f64);
+            (sigma, vec![format!("{sigma}"), kind, pct(Some(c / nc as f64)), pct(acc)])
+        })
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1[1].cmp(&b.1[1])));
+    rows.into_iter().map(|(_, r)| r).collect()
 }
 
 fn rows_of<'a>(r: &'a Results, method: Method) -> impl Iterator<Item = &'a KindSummary> {
@@ -167,6 +194,7 @@ fn blocks(r: &Results) -> Vec<Block> {
             "NeRF glass completeness at 5 mm vs the density threshold σ".into(),
             PathBuf::from("figures/sigma.svg"),
         )]));
+        b.push(Block::Table { head: ["σ (1/m)", "kind", "comp@5mm", "acc@5mm"].map(String::from).to_vec(), rows: sweep_rows(r) });
     }
 
     b.push(Block::Heading(2, "Segmentation and pose".into()));

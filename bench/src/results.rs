@@ -104,6 +104,10 @@ pub struct SigmaPoint {
     pub points: usize,
     /// Per object kind (glass only): mean completeness at 5 mm.
     pub completeness_5mm: BTreeMap<String, f64>,
+    /// Per object kind (glass only): mean accuracy at 5 mm, the share of the cloud points
+    /// attributed to an object (nearest true surface within 2 cm) that lie within 5 mm of it.
+    #[serde(default)]
+    pub accuracy_5mm: BTreeMap<String, f64>,
 }
 
 /// One method on one scene.
