@@ -84,14 +84,16 @@ impl AdamConfig {
             .zip(grads.par_chunks(CH))
             .zip(state.m.par_chunks_mut(CH).zip(state.v.par_chunks_mut(CH)))
             .for_each(|((p, g), (m, v))| {
+                // Branch-free (the skip is a select), so the loop vectorises.
                 for i in 0..p.len() {
-                    if sparse && g[i] == 0.0 {
-                        continue;
-                    }
                     let gi = g[i] + l2 * p[i];
-                    m[i] = b1 * m[i] + (1.0 - b1) * gi;
-                    v[i] = b2 * v[i] + (1.0 - b2) * gi * gi;
-                    p[i] -= step * m[i] / (v[i].sqrt() + eps);
+                    let mi = b1 * m[i] + (1.0 - b1) * gi;
+                    let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
+                    let pi = p[i] - step * mi / (vi.sqrt() + eps);
+                    let skip = sparse && g[i] == 0.0;
+                    m[i] = if skip { m[i] } else { mi };
+                    v[i] = if skip { v[i] } else { vi };
+                    p[i] = if skip { p[i] } else { pi };
                 }
             });
     }
