@@ -194,7 +194,9 @@ fn blocks(r: &Results) -> Vec<Block> {
             "NeRF glass completeness at 5 mm vs the density threshold σ".into(),
             PathBuf::from("figures/sigma.svg"),
         )]));
-        b.push(Block::Table { head: ["σ (1/m)", "kind", "comp@5mm", "acc@5mm"].map(String::from).to_vec(), rows: sweep_rows(r) });
+        b.push(Block::Table {
+            head: ["σ (1/m)", "kind", "comp@5mm", "acc@5mm"].map(String::from).to_vec(), rows: sweep_rows(r)
+        });
     }
 
     b.push(Block::Heading(2, "Segmentation and pose".into()));

@@ -13,19 +13,9 @@ const BOX_FLOOR: f64 = 0.04;
 /// 0.25–0.76 per glass for the default config's 2000 steps on the default scene, README).
 const NERF_GLASS_FLOOR: f64 = 0.2;
 
-fn colmap_present() -> bool {
-    std::process::Command::new("colmap").arg("help").output().is_ok()
-}
-
 #[test]
 fn colmap_covers_the_box_but_far_less_of_the_glass_cup_than_the_nerf() {
-    if !colmap_present() {
-        if std::env::var("GLASSGRASP_REQUIRE_COLMAP").is_ok_and(|v| v == "1") {
-            panic!("GLASSGRASP_REQUIRE_COLMAP=1 but `colmap` is not on PATH (apt-get install colmap)");
-        }
-        eprintln!(
-            "SKIPPED colmap_covers_the_box_but_far_less_of_the_glass_cup_than_the_nerf: `colmap` is not installed (apt-get install colmap)"
-        );
+    if !pipeline::colmap::present_for_test("colmap_covers_the_box_but_far_less_of_the_glass_cup_than_the_nerf") {
         return;
     }
     let out = tmp("colmap-check");

@@ -368,19 +368,9 @@ fn render(cam: &Camera) -> image::RgbImage {
     })
 }
 
-fn colmap_present() -> bool {
-    std::process::Command::new("colmap").arg("help").output().is_ok()
-}
-
 #[test]
 fn colmap_triangulates_a_textured_scene_onto_its_true_surfaces() {
-    if !colmap_present() {
-        if std::env::var("GLASSGRASP_REQUIRE_COLMAP").is_ok_and(|v| v == "1") {
-            panic!("GLASSGRASP_REQUIRE_COLMAP=1 but `colmap` is not on PATH (apt-get install colmap)");
-        }
-        eprintln!(
-            "SKIPPED colmap_triangulates_a_textured_scene_onto_its_true_surfaces: `colmap` is not installed (apt-get install colmap)"
-        );
+    if !pipeline::colmap::present_for_test("colmap_triangulates_a_textured_scene_onto_its_true_surfaces") {
         return;
     }
     let dir = temp_dir("e2e");

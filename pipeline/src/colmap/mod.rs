@@ -18,4 +18,6 @@ pub use model::{
     ColmapCamera, ColmapImage, ColmapModel, ColmapPoint, ImageIds, points_to_cloud, read_points3d, read_points3d_binary,
     read_points3d_text,
 };
-pub use run::{ColmapInfo, ColmapOptions, ColmapRun, DenseMode, INSTALL_HINT, Progress, StepReport, probe, run};
+pub use run::{
+    ColmapInfo, ColmapOptions, ColmapRun, DenseMode, INSTALL_HINT, Progress, StepReport, present_for_test, probe, run,
+};

@@ -107,6 +107,22 @@ pub fn probe(program: &Path) -> Result<ColmapInfo> {
     })
 }
 
+/// For tests that need COLMAP: whether `colmap` on PATH answers [`probe`]. Where it does not,
+/// prints a `SKIPPED <test>` line and returns false, unless `GLASSGRASP_REQUIRE_COLMAP=1` (set by
+/// `scripts/test.sh`, which installs COLMAP), where it panics: CI must not skip.
+pub fn present_for_test(test: &str) -> bool {
+    match probe(Path::new("colmap")) {
+        Ok(_) => true,
+        Err(e) if std::env::var("GLASSGRASP_REQUIRE_COLMAP").is_ok_and(|v| v == "1") => {
+            panic!("{test}: GLASSGRASP_REQUIRE_COLMAP=1 but COLMAP is not usable: {e}")
+        }
+        Err(e) => {
+            eprintln!("SKIPPED {test}: {e}");
+            false
+        }
+    }
+}
+
 fn missing(program: &Path, e: &std::io::Error) -> PipelineError {
     PipelineError::ToolMissing { program: program.display().to_string(), reason: e.to_string(), install: INSTALL_HINT.into() }
 }

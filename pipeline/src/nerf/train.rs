@@ -239,7 +239,15 @@ impl Trainer {
         let (rgb, _) = cache.color.output[..3 * n_samples].as_chunks::<3>();
         let scale = 2.0 / (3.0 * n_rays as f32);
         let (diagonal, lambda) = (bound.diagonal(), cfg.distortion_weight / n_rays as f32);
-        let per_ray: Vec<(f32, f32, Vec<f32>, Vec<[f32; 3]>, Vec3)> = rays
+        /// One ray's losses and gradients w.r.t. its samples' σ and colours and its background.
+        struct RayGrad {
+            sq_err: f32,
+            distortion: f32,
+            dsigma: Vec<f32>,
+            drgb: Vec<[f32; 3]>,
+            dbg: Vec3,
+        }
+        let per_ray: Vec<RayGrad> = rays
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
@@ -250,25 +258,25 @@ impl Trainer {
                 let mut ds = vec![0.0; b - a];
                 let mut dc = vec![[0.0; 3]; b - a];
                 composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, err * scale, &mut ds, &mut dc);
-                let dist = if lambda > 0.0 {
+                let distortion = if lambda > 0.0 {
                     distortion_backward(&cache.sigma[a..b], &r.ts, r.t_far, dt, diagonal, res.used, lambda, &mut ds)
                 } else {
                     0.0
                 };
                 let dbg = if r.learned_bg { err * scale * res.transmittance } else { Vec3::ZERO };
-                (err.length_squared(), dist, ds, dc, dbg)
+                RayGrad { sq_err: err.length_squared(), distortion, dsigma: ds, drgb: dc, dbg }
             })
             .collect();
         buf.dsigma.clear();
         buf.drgb.clear();
         let mut dbg = Vec::with_capacity(n_rays * 3);
         let (mut sq, mut dist) = (0.0f64, 0.0f64);
-        for (e, d, ds, dc, db) in per_ray {
-            sq += e as f64;
-            dist += d as f64;
-            buf.dsigma.extend_from_slice(&ds);
-            buf.drgb.extend(dc.iter().flatten());
-            dbg.extend_from_slice(&db.to_array());
+        for g in per_ray {
+            sq += g.sq_err as f64;
+            dist += g.distortion as f64;
+            buf.dsigma.extend_from_slice(&g.dsigma);
+            buf.drgb.extend(g.drgb.iter().flatten());
+            dbg.extend_from_slice(&g.dbg.to_array());
         }
         stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
         stats.distortion = (dist / n_rays as f64) as f32;

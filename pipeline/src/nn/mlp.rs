@@ -97,7 +97,7 @@ impl Mlp {
         cache.output.resize(batch * self.config.n_out, 0.0);
         // Per chunk: the rows of every layer's pre-activation and output.
         let n_chunks = batch.div_ceil(BATCH_CHUNK);
-        let mut chunks: Vec<(Vec<&mut [f32]>, Vec<&mut [f32]>)> = (0..n_chunks).map(|_| (Vec::new(), Vec::new())).collect();
+        let mut chunks: Vec<ChunkRows> = (0..n_chunks).map(|_| (Vec::new(), Vec::new())).collect();
         let (first, rest) = cache.inputs.split_first_mut().expect("an MLP has at least one layer");
         let outputs = rest.iter_mut().chain(std::iter::once(&mut cache.output));
         for ((layer, pre), out) in self.layers.iter().zip(cache.pre.iter_mut()).zip(outputs) {
@@ -170,6 +170,9 @@ impl Mlp {
         }
     }
 }
+
+/// One chunk's rows of every layer: (pre-activations, outputs), layer by layer.
+type ChunkRows<'a> = (Vec<&'a mut [f32]>, Vec<&'a mut [f32]>);
 
 /// Rows `c·BATCH_CHUNK ..` (at most `BATCH_CHUNK` of them) of a row-major batch of `width` columns.
 fn chunk_rows(v: &[f32], c: usize, width: usize) -> &[f32] {
