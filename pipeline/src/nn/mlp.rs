@@ -185,6 +185,48 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_batch_of_several_chunks_equals_its_parts() {
+        // 2.5 chunks through the chunked passes vs the same rows as three separate batches of at
+        // most one chunk each: same outputs, same input gradients, summed weight gradients.
+        let cfg = MlpConfig {
+            n_in: 6,
+            hidden: 16,
+            hidden_layers: 2,
+            n_out: 3,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+            bias: true,
+        };
+        let mlp = cfg.init(4);
+        let batch = 2 * BATCH_CHUNK + BATCH_CHUNK / 2;
+        let x: Vec<f32> = (0..batch * 6).map(|i| 2.0 * scenes::rng::uniform(5, &[i as u64]) - 1.0).collect();
+        let r: Vec<f32> = (0..batch * 3).map(|i| 2.0 * scenes::rng::uniform(6, &[i as u64]) - 1.0).collect();
+        let mut whole = MlpCache::default();
+        mlp.forward(&x, &mut whole);
+        let mut g_whole = mlp.zero_grad();
+        let mut dx_whole = vec![0.0; x.len()];
+        mlp.backward(&mut whole, &r, &mut g_whole, Some(&mut dx_whole));
+        let mut g_parts = mlp.zero_grad();
+        let mut row = 0;
+        for rows in [BATCH_CHUNK, BATCH_CHUNK / 2, BATCH_CHUNK] {
+            let (xs, rs) = (&x[row * 6..(row + rows) * 6], &r[row * 3..(row + rows) * 3]);
+            let mut part = MlpCache::default();
+            mlp.forward(xs, &mut part);
+            let mut dx = vec![0.0; xs.len()];
+            mlp.backward(&mut part, rs, &mut g_parts, Some(&mut dx));
+            let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(p, q)| (p - q).abs() <= 1e-5 * (1.0 + q.abs()));
+            assert!(close(&part.output, &whole.output[row * 3..(row + rows) * 3]), "outputs of rows {row}..");
+            assert!(close(&dx, &dx_whole[row * 6..(row + rows) * 6]), "input gradients of rows {row}..");
+            row += rows;
+        }
+        for (a, b) in g_whole.iter().zip(&g_parts) {
+            for (p, q) in a.weights.iter().chain(&a.bias).zip(b.weights.iter().chain(&b.bias)) {
+                assert!((p - q).abs() <= 1e-4 * (1.0 + q.abs()), "weight gradient {p} vs {q}");
+            }
+        }
+    }
+
+    #[test]
     fn gradients_match_finite_differences() {
         let cfg = MlpConfig {
             n_in: 4,
