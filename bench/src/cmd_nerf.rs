@@ -164,7 +164,7 @@ fn score(
             nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
             nerf::eval::write_depth_exr(&dir.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
         }
-        res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.bound)?);
+        res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.region)?);
     }
     Ok(res)
 }

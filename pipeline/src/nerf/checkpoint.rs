@@ -6,7 +6,7 @@
 //! |---|---|
 //! | 8 | magic `GGNERF01` |
 //! | 8 | u64 length n of the header |
-//! | n | UTF-8 JSON header: `config`, `bound`, `step`, `rays_per_step`, `train_views`, `cameras` (OpenCV), `tensors` (names and lengths, in file order) |
+//! | n | UTF-8 JSON header: `config`, `bound` (the scene bound), `step`, `rays_per_step`, `train_views`, `cameras` (OpenCV), `tensors` (names and lengths, in file order) |
 //! | … | the tensors' f32 values, one after another in the header's order |
 //!
 //! Tensors: `encoding`, `density.<i>.w`, `color.<i>.w`, `background.<i>.w`, the Adam moments `adam.<name>.m` /
@@ -72,7 +72,7 @@ pub fn save(trainer: &Trainer, path: &Path) -> Result<()> {
     let ts = tensors(trainer);
     let header = Header {
         config: trainer.model.config.clone(),
-        bound: trainer.model.bound,
+        bound: trainer.model.region,
         step: trainer.step,
         rays_per_step: trainer.rays_per_step,
         train_views: trainer.train_views.clone(),
@@ -109,7 +109,7 @@ pub fn load(path: &Path) -> Result<Trainer> {
     }
     header.config.validate().map_err(|e| bad(format!("header: {e}")))?;
     let model = NerfModel::new(header.config.clone(), header.bound);
-    let grid = OccupancyGrid::new(model.config.occupancy.resolution, header.bound);
+    let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
     let mut trainer = Trainer::from_parts(model, grid, header.step, header.train_views, header.cameras);
     trainer.rays_per_step = header.rays_per_step.max(1);
     let expected: Vec<(String, usize)> = tensors(&trainer).iter().map(|(n, d)| (n.clone(), d.len())).collect();

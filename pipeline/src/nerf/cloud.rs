@@ -88,7 +88,7 @@ pub fn density_cloud(
     if cfg.visible_only && cameras.is_empty() {
         return Err(PipelineError::invalid("cameras", "visible_only needs at least one camera"));
     }
-    let ext = model.bound.extent();
+    let ext = model.region.extent();
     let h = ext.max_element() / cfg.resolution as f32;
     let dims = (ext / h).ceil().as_uvec3().max(glam::UVec3::ONE);
     let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
@@ -96,8 +96,8 @@ pub fn density_cloud(
     // One z-slab at a time keeps memory bounded.
     for z in 0..nz {
         let slab: Vec<Vec3> = (0..nx * ny)
-            .map(|i| model.bound.min + Vec3::new((i % nx) as f32 + 0.5, (i / nx) as f32 + 0.5, z as f32 + 0.5) * h)
-            .filter(|p| model.bound.contains(*p))
+            .map(|i| model.region.min + Vec3::new((i % nx) as f32 + 0.5, (i / nx) as f32 + 0.5, z as f32 + 0.5) * h)
+            .filter(|p| model.region.contains(*p))
             .collect();
         let sigma = model.query_density(&slab);
         kept.extend(slab.iter().zip(&sigma).filter(|(_, s)| **s > cfg.sigma).map(|(p, _)| *p));

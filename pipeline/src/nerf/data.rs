@@ -34,6 +34,14 @@ impl Aabb {
     pub fn to_unit(&self, p: Vec3) -> Vec3 {
         (p - self.min) / self.extent()
     }
+    /// The box scaled by `factor` about its centre (exactly itself for 1).
+    pub fn scaled(&self, factor: f32) -> Aabb {
+        if factor == 1.0 {
+            return *self;
+        }
+        let (c, h) = (0.5 * (self.min + self.max), 0.5 * factor * self.extent());
+        Aabb { min: c - h, max: c + h }
+    }
     /// Whether `p` lies inside (boundary included).
     pub fn contains(&self, p: Vec3) -> bool {
         p.cmpge(self.min).all() && p.cmple(self.max).all()

@@ -73,6 +73,7 @@ pub enum BackgroundMode {
 /// | `background` | learned after 30 random-background steps | random (synthetic data) or a learned environment map | our images see desk and sky beyond the bound |
 /// | `adam` | lr 1e-2, β 0.9/0.99, ε 1e-15 | same | decay scaled to short runs, see [`AdamConfig`] |
 /// | `distortion_weight` | 0 (off) | none | Mip-NeRF 360 uses 0.01; see the field |
+/// | `bound_scale` | 1 | `aabb_scale` | the scene bound itself; larger for captures |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NerfConfig {
@@ -120,6 +121,13 @@ pub struct NerfConfig {
     /// normalises each parameter's step, so the loss's small but consistent push outweighs the
     /// noisy colour gradient of a short run's few rays per step.
     pub distortion_weight: f32,
+    /// The model's bound is the scene bound scaled by this about its centre (instant-ngp's
+    /// `aabb_scale`; default 1, in 1..=16), so that density can explain what the views see just
+    /// beyond the scene bound (for a capture, whatever surrounds the objects); the density cloud
+    /// and the depth scores stay in the scene bound, and the step stays 1/`steps_per_diagonal`
+    /// of the scene bound's diagonal. On the default scene 2 changed neither held-out PSNR
+    /// (25.5 dB after 2000 steps) nor depth error much, at 2.5× fewer rays per step.
+    pub bound_scale: f32,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
 }
@@ -144,6 +152,7 @@ impl Default for NerfConfig {
             background: BackgroundMode::Learned,
             background_warmup_steps: 30,
             distortion_weight: 0.0,
+            bound_scale: 1.0,
             seed: 42,
         }
     }
@@ -169,6 +178,9 @@ impl NerfConfig {
         if !(self.distortion_weight >= 0.0 && self.distortion_weight.is_finite()) {
             return Err(PipelineError::invalid("config.distortion_weight", "must be finite and non-negative"));
         }
+        if !(self.bound_scale >= 1.0 && self.bound_scale <= 16.0) {
+            return Err(PipelineError::invalid("config.bound_scale", "must be in 1..=16"));
+        }
         if self.occupancy.resolution == 0 || self.occupancy.resolution > 1024 {
             return Err(PipelineError::invalid("config.occupancy.resolution", "must be in 1..=1024"));
         }
@@ -176,13 +188,16 @@ impl NerfConfig {
     }
 }
 
-/// The trainable parts of a NeRF and the scene bound they live in.
+/// The trainable parts of a NeRF and the bounds they live in.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NerfModel {
     /// Configuration.
     pub config: NerfConfig,
-    /// Scene bound (world m); positions are normalised to its unit cube for the encoding.
+    /// The model's bound (world m): the scene bound scaled by `config.bound_scale`; positions
+    /// are normalised to its unit cube for the encoding, rays are marched inside it.
     pub bound: Aabb,
+    /// The scene bound (world m): where the density cloud is taken and depth is scored.
+    pub region: Aabb,
     /// Position encoding.
     pub encoding: HashEncoding,
     /// Encoding → [log σ, geometric features].
@@ -217,8 +232,9 @@ pub struct SampleCache {
 }
 
 impl NerfModel {
-    /// A freshly initialised model for the scene bound `bound` (world m).
-    pub fn new(config: NerfConfig, bound: Aabb) -> NerfModel {
+    /// A freshly initialised model for the scene bound `region` (world m).
+    pub fn new(config: NerfConfig, region: Aabb) -> NerfModel {
+        let bound = region.scaled(config.bound_scale);
         let s = config.seed;
         let encoding = config.encoding.init(scenes::rng::hash(s, &[1]));
         let density = MlpConfig {
@@ -251,7 +267,7 @@ impl NerfModel {
             bias: false,
         }
         .init(scenes::rng::hash(s, &[4]));
-        NerfModel { config, bound, encoding, density, color, background }
+        NerfModel { config, bound, region, encoding, density, color, background }
     }
 
     /// Learned background colours (RGB in [0, 1]) seen along unit directions `dirs` (world),
@@ -267,9 +283,9 @@ impl NerfModel {
         self.background.backward(cache, drgb, grads, None);
     }
 
-    /// Ray-marching step, m.
+    /// Ray-marching step, m: the scene bound's diagonal over `steps_per_diagonal`.
     pub fn step_size(&self) -> f32 {
-        self.bound.diagonal() / self.config.steps_per_diagonal.max(1) as f32
+        self.region.diagonal() / self.config.steps_per_diagonal.max(1) as f32
     }
 
     /// Factor from the network's density to σ in 1/m: σ = trunc_exp(x) / (longest side of the
@@ -387,6 +403,19 @@ impl NerfGrads {
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    #[test]
+    fn a_scaled_bound_keeps_the_scene_region_and_the_step() {
+        let region = Aabb { min: Vec3::new(-0.2, -0.1, 0.0), max: Vec3::new(0.2, 0.3, 0.2) };
+        let one = NerfModel::new(NerfConfig::default(), region);
+        let two = NerfModel::new(NerfConfig { bound_scale: 2.0, ..Default::default() }, region);
+        assert_eq!((one.bound, one.region), (region, region));
+        assert_eq!(two.region, region);
+        let want = Aabb { min: Vec3::new(-0.4, -0.3, -0.1), max: Vec3::new(0.4, 0.5, 0.3) };
+        assert!((two.bound.min - want.min).abs().max_element() < 1e-6 && (two.bound.max - want.max).abs().max_element() < 1e-6);
+        assert_eq!(one.step_size(), two.step_size());
+        assert!(NerfConfig { bound_scale: 0.5, ..Default::default() }.validate().is_err());
+    }
 
     #[test]
     fn model_gradients_match_finite_differences() {

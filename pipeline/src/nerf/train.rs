@@ -102,7 +102,7 @@ impl Trainer {
         }
         config.validate()?;
         let model = NerfModel::new(config, bound);
-        let grid = OccupancyGrid::new(model.config.occupancy.resolution, bound);
+        let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
         let cameras = train_views.iter().map(|&v| data.views[v].camera.clone()).collect();
         Ok(Trainer::from_parts(model, grid, 0, train_views, cameras))
     }
