@@ -10,7 +10,7 @@ use common::{completeness_5mm, config_path, object, tmp};
 /// runs: COLMAP's multi-threaded matching is not bit-reproducible).
 const BOX_FLOOR: f64 = 0.04;
 /// The NeRF's completeness at 5 mm on the glass cup must exceed this (measured 1.0 at 150 steps;
-/// 0.25–0.76 per glass for the default config's 2000 steps on the default scene, README).
+/// 0.43–0.76 per glass for the default config's 2000 steps on the default scene, README).
 const NERF_GLASS_FLOOR: f64 = 0.2;
 
 #[test]
