@@ -129,7 +129,7 @@ pub fn fit_code(prior: &Prior, points: &[Vec3], cfg: &CompletionConfig) -> Resul
             g.iter_mut().zip(row).for_each(|(a, b)| *a += b);
         }
         g.iter_mut().zip(&z).for_each(|(a, zi)| *a += 2.0 * cfg.code_reg * zi);
-        adam.update(it, &mut z, &g, &mut state, 0.0, false);
+        adam.update(it, &mut z, &mut g, &mut state, 0.0, false);
     }
     if z.iter().any(|v| !v.is_finite()) {
         return Err(PipelineError::invalid("latent fit", "diverged to a non-finite code"));

@@ -234,11 +234,11 @@ impl SdfDecoder {
     }
 
     /// Mutable parameters paired with their gradients, in [`params`](Self::params) order.
-    pub fn params_and_grads<'a>(&'a mut self, grad: &'a DecoderGrad) -> Vec<(&'a mut [f32], &'a [f32])> {
-        let mut v: Vec<(&mut [f32], &[f32])> = Vec::new();
-        for (layer, g) in self.head.layers.iter_mut().zip(&grad.head).chain(self.tail.layers.iter_mut().zip(&grad.tail)) {
-            v.push((&mut layer.weights, &g.weights));
-            v.push((&mut layer.bias, &g.bias));
+    pub fn params_and_grads<'a>(&'a mut self, grad: &'a mut DecoderGrad) -> Vec<(&'a mut [f32], &'a mut [f32])> {
+        let mut v: Vec<(&mut [f32], &mut [f32])> = Vec::new();
+        for (layer, g) in self.head.layers.iter_mut().zip(&mut grad.head).chain(self.tail.layers.iter_mut().zip(&mut grad.tail)) {
+            v.push((&mut layer.weights, &mut g.weights));
+            v.push((&mut layer.bias, &mut g.bias));
         }
         v
     }

@@ -133,7 +133,7 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
             let mut grad = decoder.zero_grad();
             let mut dz = vec![0.0f32; rows * l];
             decoder.backward(&mut cache, &dout, &mut grad, Some(&mut dz));
-            for ((p, g), st) in decoder.params_and_grads(&grad).into_iter().zip(weight_states.iter_mut()) {
+            for ((p, g), st) in decoder.params_and_grads(&mut grad).into_iter().zip(weight_states.iter_mut()) {
                 t.adam.update(step, p, g, st, 0.0, false);
             }
             // Codes: the summed per-row gradients of each shape plus the regulariser.
@@ -148,7 +148,7 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
                 }
                 g.iter_mut().zip(z.iter()).for_each(|(a, zi)| *a += 2.0 * t.code_reg * zi / batch.len() as f32);
                 code_steps[s] += 1;
-                code_adam.update(code_steps[s], z, &g, &mut code_states[s], 0.0, false);
+                code_adam.update(code_steps[s], z, &mut g, &mut code_states[s], 0.0, false);
             }
         }
         let mean = (epoch_loss / epoch_rows.max(1) as f64) as f32;

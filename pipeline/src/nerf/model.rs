@@ -3,7 +3,11 @@
 //! direction)] with a sigmoid; density through the truncated exponential.
 use super::data::Aabb;
 use crate::nn::{Activation, AdamConfig, HashEncoding, HashEncodingConfig, Mlp, MlpCache, MlpConfig, SH_OUTPUTS, sh_forward};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+
+/// Rows per rayon task in the element-wise steps between the network's layers.
+const ROWS_PER_TASK: usize = 2048;
 
 /// Occupancy-grid settings (see [`super::occupancy::OccupancyGrid`]).
 ///
@@ -298,7 +302,6 @@ impl NerfModel {
     /// σ (1/m) at world points, evaluating only the encoding and the density MLP; chunks of
     /// points run in parallel, each with its own buffers.
     pub fn query_density(&self, points_world: &[glam::Vec3]) -> Vec<f32> {
-        use rayon::prelude::*;
         let (g, k) = (self.config.geo_features, self.density_scale());
         let mut out = vec![0.0f32; points_world.len()];
         out.par_chunks_mut(4096).zip(points_world.par_chunks(4096)).for_each(|(o, chunk)| {
@@ -317,24 +320,42 @@ impl NerfModel {
     pub fn forward(&self, points: &[glam::Vec3], dirs: &[[f32; 3]], cache: &mut SampleCache) {
         let n = points.len();
         let t0 = std::time::Instant::now();
-        cache.unit.clear();
-        cache.unit.extend(points.iter().map(|p| self.bound.to_unit(*p).to_array()));
+        // The element-wise steps run in parallel chunks too: serial, they left a core idle for
+        // about a tenth of each training step.
+        cache.unit.resize(n, [0.0; 3]);
+        cache
+            .unit
+            .par_iter_mut()
+            .zip(points.par_iter())
+            .with_min_len(ROWS_PER_TASK)
+            .for_each(|(u, p)| *u = self.bound.to_unit(*p).to_array());
         cache.encoded.resize(n * self.encoding.n_outputs(), 0.0);
         self.encoding.forward(&cache.unit, &mut cache.encoded);
         let t1 = std::time::Instant::now();
         self.density.forward(&cache.encoded, &mut cache.density);
         let (g, k) = (self.config.geo_features, self.density_scale());
-        cache.sigma.clear();
-        cache.sigma.extend(cache.density.output.chunks(g).map(|r| k * Activation::TruncExp.value(r[0])));
+        cache.sigma.resize(n, 0.0);
+        cache
+            .sigma
+            .par_iter_mut()
+            .zip(cache.density.output.par_chunks(g))
+            .with_min_len(ROWS_PER_TASK)
+            .for_each(|(s, r)| *s = k * Activation::TruncExp.value(r[0]));
         let w = g + SH_OUTPUTS;
         let [sh, input, ..] = &mut cache.scratch;
         sh.resize(n * SH_OUTPUTS, 0.0);
         sh_forward(dirs, sh);
         input.resize(n * w, 0.0);
-        for ((row, geo), s) in input.chunks_mut(w).zip(cache.density.output.chunks(g)).zip(sh.chunks(SH_OUTPUTS)) {
-            row[..g].copy_from_slice(geo);
-            row[g..].copy_from_slice(s);
-        }
+        input
+            .par_chunks_mut(ROWS_PER_TASK * w)
+            .zip(cache.density.output.par_chunks(ROWS_PER_TASK * g))
+            .zip(sh.par_chunks(ROWS_PER_TASK * SH_OUTPUTS))
+            .for_each(|((rows, geo), sh)| {
+                for ((row, geo), s) in rows.chunks_mut(w).zip(geo.chunks(g)).zip(sh.chunks(SH_OUTPUTS)) {
+                    row[..g].copy_from_slice(geo);
+                    row[g..].copy_from_slice(s);
+                }
+            });
         self.color.forward(input, &mut cache.color);
         cache.t_encoding += (t1 - t0).as_secs_f64();
         cache.t_mlp += t1.elapsed().as_secs_f64();
@@ -351,11 +372,11 @@ impl NerfModel {
         self.color.backward(&mut cache.color, drgb, &mut grads.color, Some(dcolor_in));
         let k = self.density_scale();
         dgeo.resize(n * g, 0.0);
-        for (i, (dg, dc)) in dgeo.chunks_mut(g).zip(dcolor_in.chunks(w)).enumerate() {
+        let (pre_sigma, sigma) = (&cache.density.output, &cache.sigma);
+        dgeo.par_chunks_mut(g).zip(dcolor_in.par_chunks(w)).enumerate().with_min_len(ROWS_PER_TASK).for_each(|(i, (dg, dc))| {
             dg.copy_from_slice(&dc[..g]);
-            let x = cache.density.output[i * g];
-            dg[0] += dsigma[i] * k * Activation::TruncExp.derivative(x, cache.sigma[i]);
-        }
+            dg[0] += dsigma[i] * k * Activation::TruncExp.derivative(pre_sigma[i * g], sigma[i]);
+        });
         denc.resize(cache.encoded.len(), 0.0);
         self.density.backward(&mut cache.density, dgeo, &mut grads.density, Some(denc));
         let t1 = std::time::Instant::now();
@@ -386,17 +407,6 @@ pub struct NerfGrads {
     pub color: Vec<crate::nn::DenseGrad>,
     /// Background layer.
     pub background: Vec<crate::nn::DenseGrad>,
-}
-
-impl NerfGrads {
-    /// Sets every gradient to zero.
-    pub fn clear(&mut self) {
-        self.encoding.iter_mut().for_each(|v| *v = 0.0);
-        for g in self.density.iter_mut().chain(self.color.iter_mut()).chain(self.background.iter_mut()) {
-            g.weights.iter_mut().for_each(|v| *v = 0.0);
-            g.bias.iter_mut().for_each(|v| *v = 0.0);
-        }
-    }
 }
 
 #[cfg(test)]

@@ -213,12 +213,8 @@ impl Trainer {
         let buf = &mut self.buffers;
         buf.points.clear();
         buf.dirs.clear();
-        for r in &rays {
-            for &t in &r.ts {
-                buf.points.push(r.ray.origin + t * r.ray.dir);
-                buf.dirs.push(r.ray.dir.to_array());
-            }
-        }
+        buf.points.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|&t| r.ray.origin + t * r.ray.dir)));
+        buf.dirs.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|_| r.ray.dir.to_array())));
         stats.t_march = t.elapsed().as_secs_f64();
 
         // Network forward.
@@ -269,13 +265,13 @@ impl Trainer {
             .collect();
         buf.dsigma.clear();
         buf.drgb.clear();
+        buf.dsigma.par_extend(per_ray.par_iter().flat_map_iter(|g| g.dsigma.iter().copied()));
+        buf.drgb.par_extend(per_ray.par_iter().flat_map_iter(|g| g.drgb.iter().flatten().copied()));
         let mut dbg = Vec::with_capacity(n_rays * 3);
         let (mut sq, mut dist) = (0.0f64, 0.0f64);
-        for g in per_ray {
+        for g in &per_ray {
             sq += g.sq_err as f64;
             dist += g.distortion as f64;
-            buf.dsigma.extend_from_slice(&g.dsigma);
-            buf.drgb.extend(g.drgb.iter().flatten());
             dbg.extend_from_slice(&g.dbg.to_array());
         }
         stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
@@ -284,23 +280,25 @@ impl Trainer {
         stats.t_composite = t.elapsed().as_secs_f64();
 
         // Backward and Adam.
+        // Zero on the first step; Adam leaves every gradient it consumes at zero (the NeRF's
+        // layers have no biases), so no clear is needed between steps.
         let mut grads = self.grads.take().unwrap_or_else(|| self.model.zero_grad());
-        grads.clear();
+        debug_assert!(grads.density.iter().chain(&grads.color).chain(&grads.background).all(|g| g.bias.is_empty()));
         if n_samples > 0 {
             self.model.backward(cache, &buf.dsigma, &buf.drgb, &mut grads);
         }
         self.model.background_backward(bg_cache, &dbg, &mut grads.background);
         let t = Instant::now();
         let adam = &cfg.adam;
-        adam.update(step, &mut self.model.encoding.params, &grads.encoding, &mut self.adam_encoding, 0.0, true);
-        for ((layer, g), s) in self.model.density.layers.iter_mut().zip(&grads.density).zip(&mut self.adam_density) {
-            adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
+        adam.update(step, &mut self.model.encoding.params, &mut grads.encoding, &mut self.adam_encoding, 0.0, true);
+        for ((layer, g), s) in self.model.density.layers.iter_mut().zip(&mut grads.density).zip(&mut self.adam_density) {
+            adam.update(step, &mut layer.weights, &mut g.weights, s, cfg.mlp_l2, false);
         }
-        for ((layer, g), s) in self.model.color.layers.iter_mut().zip(&grads.color).zip(&mut self.adam_color) {
-            adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
+        for ((layer, g), s) in self.model.color.layers.iter_mut().zip(&mut grads.color).zip(&mut self.adam_color) {
+            adam.update(step, &mut layer.weights, &mut g.weights, s, cfg.mlp_l2, false);
         }
-        for ((layer, g), s) in self.model.background.layers.iter_mut().zip(&grads.background).zip(&mut self.adam_background) {
-            adam.update(step, &mut layer.weights, &g.weights, s, cfg.mlp_l2, false);
+        for ((layer, g), s) in self.model.background.layers.iter_mut().zip(&mut grads.background).zip(&mut self.adam_background) {
+            adam.update(step, &mut layer.weights, &mut g.weights, s, cfg.mlp_l2, false);
         }
         self.grads = Some(grads);
         stats.t_adam = t.elapsed().as_secs_f64();

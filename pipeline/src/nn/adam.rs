@@ -70,32 +70,53 @@ impl AdamConfig {
     /// One Adam update at (1-based) step `t` of `params` from `grads`, with L2 regularisation
     /// `l2` (added to the gradient as `l2·θ`). With `sparse`, entries whose gradient is exactly
     /// zero are left alone, moments included (for hash tables, where a step touches few entries).
-    pub fn update(&self, t: u64, params: &mut [f32], grads: &[f32], state: &mut AdamState, l2: f32, sparse: bool) {
+    /// The gradient is consumed: `grads` is left at zero, ready for the next step's accumulation
+    /// (the sweep is over the same memory, so this costs nothing beside a separate clear).
+    pub fn update(&self, t: u64, params: &mut [f32], grads: &mut [f32], state: &mut AdamState, l2: f32, sparse: bool) {
         assert!(params.len() == grads.len() && state.m.len() == params.len() && state.v.len() == params.len(), "Adam sizes");
         let t = t.max(1);
         let lr = self.lr_at(t);
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.epsilon);
-        let c1 = 1.0 - b1.powi(t.min(i32::MAX as u64) as i32);
-        let c2 = 1.0 - b2.powi(t.min(i32::MAX as u64) as i32);
-        let step = lr * c2.sqrt() / c1;
+        let c1 = 1.0 - self.beta1.powi(t.min(i32::MAX as u64) as i32);
+        let c2 = 1.0 - self.beta2.powi(t.min(i32::MAX as u64) as i32);
+        let k = AdamStep { b1: self.beta1, b2: self.beta2, eps: self.epsilon, step: lr * c2.sqrt() / c1, l2, sparse };
         const CH: usize = 16_384;
         params
             .par_chunks_mut(CH)
-            .zip(grads.par_chunks(CH))
+            .zip(grads.par_chunks_mut(CH))
             .zip(state.m.par_chunks_mut(CH).zip(state.v.par_chunks_mut(CH)))
-            .for_each(|((p, g), (m, v))| {
-                // Branch-free (the skip is a select), so the loop vectorises.
-                for i in 0..p.len() {
-                    let gi = g[i] + l2 * p[i];
-                    let mi = b1 * m[i] + (1.0 - b1) * gi;
-                    let vi = b2 * v[i] + (1.0 - b2) * gi * gi;
-                    let pi = p[i] - step * mi / (vi.sqrt() + eps);
-                    let skip = sparse && g[i] == 0.0;
-                    m[i] = if skip { m[i] } else { mi };
-                    v[i] = if skip { v[i] } else { vi };
-                    p[i] = if skip { p[i] } else { pi };
-                }
-            });
+            .for_each(|((p, g), (m, v))| adam_chunk(&k, p, g, m, v));
+    }
+}
+
+/// The constants of one Adam step (`step`: the bias-corrected learning rate).
+struct AdamStep {
+    b1: f32,
+    b2: f32,
+    eps: f32,
+    step: f32,
+    l2: f32,
+    sparse: bool,
+}
+
+/// Adam on one chunk of parameters; zeroes the chunk's gradient. Compiled for AVX-512 and AVX2
+/// as well, picked at run time (the square root and division dominate and vectorise); every
+/// element's arithmetic is the same IEEE operations in each version, so results do not depend on
+/// the CPU.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+fn adam_chunk(k: &AdamStep, p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32]) {
+    let n = p.len();
+    let (g, m, v) = (&mut g[..n], &mut m[..n], &mut v[..n]);
+    // Branch-free (the skip is a select), so the loop vectorises.
+    for i in 0..n {
+        let gi = g[i] + k.l2 * p[i];
+        let mi = k.b1 * m[i] + (1.0 - k.b1) * gi;
+        let vi = k.b2 * v[i] + (1.0 - k.b2) * gi * gi;
+        let pi = p[i] - k.step * mi / (vi.sqrt() + k.eps);
+        let skip = k.sparse && g[i] == 0.0;
+        m[i] = if skip { m[i] } else { mi };
+        v[i] = if skip { v[i] } else { vi };
+        p[i] = if skip { p[i] } else { pi };
+        g[i] = 0.0;
     }
 }
 
@@ -109,7 +130,9 @@ mod tests {
         let cfg = AdamConfig::default();
         let mut p = vec![1.0, 2.0, 3.0];
         let mut s = AdamState::new(3);
-        cfg.update(1, &mut p, &[0.5, -4.0, 0.0], &mut s, 0.0, true);
+        let mut g = [0.5, -4.0, 0.0];
+        cfg.update(1, &mut p, &mut g, &mut s, 0.0, true);
+        assert_eq!(g, [0.0; 3], "the gradient is consumed");
         assert!((p[0] - (1.0 - 1e-2)).abs() < 1e-6 && (p[1] - (2.0 + 1e-2)).abs() < 1e-6);
         assert_eq!(p[2], 3.0);
         assert_eq!(s.m[2], 0.0);
@@ -122,8 +145,8 @@ mod tests {
         let mut p = vec![0.0f32; 3];
         let mut s = AdamState::new(3);
         for t in 1..=2000 {
-            let g: Vec<f32> = p.iter().zip(&target).map(|(a, b)| 2.0 * (a - b)).collect();
-            cfg.update(t, &mut p, &g, &mut s, 0.0, false);
+            let mut g: Vec<f32> = p.iter().zip(&target).map(|(a, b)| 2.0 * (a - b)).collect();
+            cfg.update(t, &mut p, &mut g, &mut s, 0.0, false);
         }
         for (a, b) in p.iter().zip(&target) {
             assert!((a - b).abs() < 1e-2, "{a} vs {b}");

@@ -95,41 +95,62 @@ pub struct HashEncoding {
 /// Feature counts per entry the encoding supports (as tiny-cuda-nn's grid encoding).
 pub const SUPPORTED_FEATURES: [usize; 4] = [1, 2, 4, 8];
 
-/// The 8 corners of a point's cell on one level: table entries (relative to the level) and
-/// trilinear weights.
+/// Points whose corners are computed together, lane by lane, so that the index and weight
+/// arithmetic vectorises (one SIMD lane per point; 16 = one AVX-512 register of f32).
+const LANES: usize = 16;
+
+/// The 8 corners of the cells of up to [`LANES`] points on one level, lane by lane: table
+/// entries (relative to the level) in `idx[corner][lane]` and trilinear weights in
+/// `w[corner][lane]`. Lanes past `points.len()` hold the corners of the origin.
 #[inline(always)]
-fn corners(res: u32, dense: bool, size: usize, p: [f32; 3]) -> ([usize; 8], [f32; 8]) {
-    // Per axis: the two vertex coordinates' contributions to the index, and their weights.
-    let n1 = res as usize + 1;
-    let mut part = [[0usize; 2]; 3];
-    let mut wt = [[0f32; 2]; 3];
+fn block_corners(level: &Level, points: &[[f32; 3]], idx: &mut [[u32; LANES]; 8], w: &mut [[f32; LANES]; 8]) {
+    let res = level.res;
+    let n1 = res + 1;
+    // Per axis and lane: the two vertex coordinates' contributions to the index, and their weights.
+    let mut part = [[[0u32; LANES]; 2]; 3];
+    let mut wt = [[[0f32; LANES]; 2]; 3];
     for d in 0..3 {
-        let pos = p[d].clamp(0.0, 1.0) * res as f32;
-        // pos ≥ 0, so truncation is the floor (and avoids a libm call on baseline x86-64).
-        let i = (pos as u32).min(res - 1);
-        let frac = pos - i as f32;
-        wt[d] = [1.0 - frac, frac];
-        part[d] = if dense {
-            let stride = [1, n1, n1 * n1][d];
-            [i as usize * stride, (i as usize + 1) * stride]
-        } else {
-            let prime = [1u32, 2_654_435_761, 805_459_861][d];
-            [i.wrapping_mul(prime) as usize, (i + 1).wrapping_mul(prime) as usize]
-        };
+        let (stride, prime) = ([1, n1, n1 * n1][d], [1u32, 2_654_435_761, 805_459_861][d]);
+        let mut coord = [0f32; LANES];
+        for (k, p) in points.iter().enumerate() {
+            coord[k] = p[d];
+        }
+        for k in 0..LANES {
+            let pos = coord[k].clamp(0.0, 1.0) * res as f32;
+            // pos ≥ 0, so truncation is the floor (and avoids a libm call on baseline x86-64).
+            let i = (pos as u32).min(res - 1);
+            let frac = pos - i as f32;
+            wt[d][0][k] = 1.0 - frac;
+            wt[d][1][k] = frac;
+            if level.dense {
+                part[d][0][k] = i * stride;
+                part[d][1][k] = (i + 1) * stride;
+            } else {
+                part[d][0][k] = i.wrapping_mul(prime);
+                part[d][1][k] = (i + 1).wrapping_mul(prime);
+            }
+        }
     }
-    let mut idx = [0usize; 8];
-    let mut w = [0f32; 8];
+    // Table sizes are powers of two (hashed levels) or at most 2²⁶ entries (dense ones).
+    let mask = (level.size as u32).wrapping_sub(1);
     for c in 0..8 {
         let (x, y, z) = (c & 1, c >> 1 & 1, c >> 2);
-        idx[c] = if dense { part[0][x] + part[1][y] + part[2][z] } else { (part[0][x] ^ part[1][y] ^ part[2][z]) & (size - 1) };
-        w[c] = wt[0][x] * wt[1][y] * wt[2][z];
+        for k in 0..LANES {
+            idx[c][k] = if level.dense {
+                part[0][x][k] + part[1][y][k] + part[2][z][k]
+            } else {
+                (part[0][x][k] ^ part[1][y][k] ^ part[2][z][k]) & mask
+            };
+            w[c][k] = wt[0][x][k] * wt[1][y][k] * wt[2][z][k];
+        }
     }
-    (idx, w)
 }
 
-/// Points encoded together by one rayon task, level by level (so one level's table stays in
-/// cache while the task's points look it up).
-const POINT_CHUNK: usize = 1024;
+/// Most points encoded together by one rayon task, level by level: a task looks one level up
+/// for all its points before the next, so the level's table (≤ 2¹⁵ entries × F floats: 256 KB
+/// at F = 2) is read into the core's cache once per task. 8192 points × 16 levels × 2 features
+/// fill 1 MB of output rows, half this machine's L2.
+const MAX_POINT_CHUNK: usize = 8192;
 
 impl HashEncoding {
     /// Output width L·F.
@@ -151,21 +172,13 @@ impl HashEncoding {
 
     fn forward_f<const F: usize>(&self, points: &[[f32; 3]], out: &mut [f32]) {
         let width = self.n_outputs();
-        out.par_chunks_mut(POINT_CHUNK * width).zip(points.par_chunks(POINT_CHUNK)).for_each(|(oc, pc)| {
+        // As few tasks as there are threads, within [256, MAX_POINT_CHUNK] points each (each
+        // point's encoding is independent of the split).
+        let chunk = points.len().div_ceil(rayon::current_num_threads()).clamp(256, MAX_POINT_CHUNK);
+        out.par_chunks_mut(chunk * width).zip(points.par_chunks(chunk)).for_each(|(oc, pc)| {
             for (l, &res) in self.resolutions.iter().enumerate() {
-                let (dense, size) = (self.dense[l], self.level_sizes[l]);
-                let table = &self.params[self.offsets[l] * F..self.offsets[l + 1] * F];
-                for (row, p) in oc.chunks_exact_mut(width).zip(pc) {
-                    let (idx, w) = corners(res, dense, size, *p);
-                    let mut acc = [0.0f32; F];
-                    for c in 0..8 {
-                        let e = &table[idx[c] * F..idx[c] * F + F];
-                        for f in 0..F {
-                            acc[f] += w[c] * e[f];
-                        }
-                    }
-                    row[l * F..(l + 1) * F].copy_from_slice(&acc);
-                }
+                let level = Level { res, dense: self.dense[l], size: self.level_sizes[l], column: l * F };
+                encode_level::<F>(&level, &self.params[self.offsets[l] * F..self.offsets[l + 1] * F], pc, oc, width);
             }
         });
     }
@@ -195,21 +208,73 @@ impl HashEncoding {
             rest = tail;
         }
         levels.into_par_iter().for_each(|(l, g)| {
-            let (res, dense, size) = (self.resolutions[l], self.dense[l], self.level_sizes[l]);
-            for (p, row) in points.iter().zip(dout.chunks_exact(width)) {
-                let d: [f32; F] = std::array::from_fn(|f| row[l * F + f]);
-                if d.iter().all(|v| *v == 0.0) {
-                    continue;
-                }
-                let (idx, w) = corners(res, dense, size, *p);
-                for c in 0..8 {
-                    let e = &mut g[idx[c] * F..idx[c] * F + F];
-                    for f in 0..F {
-                        e[f] += w[c] * d[f];
-                    }
+            let level = Level { res: self.resolutions[l], dense: self.dense[l], size: self.level_sizes[l], column: l * F };
+            backward_level::<F>(&level, g, points, dout, width);
+        });
+    }
+}
+
+/// One level's lookup parameters: resolution, dense or hashed, table entries, and its first
+/// column in the encoded rows.
+struct Level {
+    res: u32,
+    dense: bool,
+    size: usize,
+    column: usize,
+}
+
+// The two kernels below are compiled for AVX-512 and AVX2 as well and picked at run time (the
+// index and weight arithmetic and the gathers vectorise); each version does the same IEEE
+// operations in the same order, so the encoding does not depend on the CPU.
+
+/// Encodes `points` on one level into columns `column .. column + F` of `rows` (`width` wide).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+fn encode_level<const F: usize>(level: &Level, table: &[f32], points: &[[f32; 3]], rows: &mut [f32], width: usize) {
+    assert_eq!(table.len(), level.size * F, "encode_level: table size");
+    let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
+    for (block, block_rows) in points.chunks(LANES).zip(rows.chunks_mut(LANES * width)) {
+        block_corners(level, block, &mut idx, &mut w);
+        let mut acc = [[0.0f32; LANES]; F];
+        for c in 0..8 {
+            for f in 0..F {
+                for k in 0..LANES {
+                    let e = idx[c][k] as usize * F + f;
+                    debug_assert!(e < table.len());
+                    // SAFETY: `block_corners` returns entries below `level.size` (masked by
+                    // size − 1 on hashed levels, whose size is a power of two; at most
+                    // (res + 1)³ − 1 < size on dense ones), and `table` holds size × F floats
+                    // (asserted above). Unchecked, the gather vectorises.
+                    acc[f][k] += w[c][k] * unsafe { *table.get_unchecked(e) };
                 }
             }
-        });
+        }
+        for (k, row) in block_rows.chunks_exact_mut(width).enumerate() {
+            for f in 0..F {
+                row[level.column + f] = acc[f][k];
+            }
+        }
+    }
+}
+
+/// Adds one level's table gradient into `grad` (the level's entries × F) from ∂L/∂rows `dout`,
+/// point by point in order (so the sums do not depend on the blocking).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+fn backward_level<const F: usize>(level: &Level, grad: &mut [f32], points: &[[f32; 3]], dout: &[f32], width: usize) {
+    let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
+    for (block, block_rows) in points.chunks(LANES).zip(dout.chunks(LANES * width)) {
+        block_corners(level, block, &mut idx, &mut w);
+        for (k, row) in block_rows.chunks_exact(width).enumerate() {
+            let d: [f32; F] = std::array::from_fn(|f| row[level.column + f]);
+            if d.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            for c in 0..8 {
+                let e = &mut grad[idx[c][k] as usize * F..idx[c][k] as usize * F + F];
+                for f in 0..F {
+                    e[f] += w[c][k] * d[f];
+                }
+            }
+        }
     }
 }
 

@@ -86,8 +86,11 @@ impl Mlp {
         let batch = x.len() / self.config.n_in;
         cache.inputs.resize(n, Vec::new());
         cache.pre.resize(n, Vec::new());
-        cache.inputs[0].clear();
-        cache.inputs[0].extend_from_slice(x);
+        cache.inputs[0].resize(x.len(), 0.0);
+        cache.inputs[0]
+            .par_chunks_mut(BATCH_CHUNK * self.config.n_in)
+            .zip(x.par_chunks(BATCH_CHUNK * self.config.n_in))
+            .for_each(|(a, b)| a.copy_from_slice(b));
         for (i, layer) in self.layers.iter().enumerate() {
             cache.pre[i].resize(batch * layer.n_out, 0.0);
             if i + 1 < n {

@@ -1,5 +1,6 @@
 //! Real spherical-harmonics encoding of unit directions, degree 4 (16 outputs), as instant-ngp
 //! uses for the view direction; with the derivative for completeness (it has no parameters).
+use rayon::prelude::*;
 
 /// Outputs per direction.
 pub const SH_OUTPUTS: usize = 16;
@@ -57,9 +58,10 @@ pub fn sh_basis_jacobian(d: [f32; 3]) -> [[f32; 3]; SH_OUTPUTS] {
 /// Encodes unit directions into `out` (directions × 16, row-major).
 pub fn sh_forward(dirs: &[[f32; 3]], out: &mut [f32]) {
     assert_eq!(out.len(), dirs.len() * SH_OUTPUTS, "sh_forward output size");
-    for (row, d) in out.chunks_mut(SH_OUTPUTS).zip(dirs) {
-        row.copy_from_slice(&sh_basis(*d));
-    }
+    out.par_chunks_mut(SH_OUTPUTS)
+        .zip(dirs.par_iter())
+        .with_min_len(1024)
+        .for_each(|(row, d)| row.copy_from_slice(&sh_basis(*d)));
 }
 
 /// ∂L/∂direction from ∂L/∂encoding `dout` (directions × 16), written into `ddirs`.
