@@ -73,7 +73,7 @@ impl Activation {
 
 // The kernels run one loop per variant (not a `match` per element) so that each loop vectorises,
 // compiled for AVX-512 and AVX2 as well and picked at run time; every version does the same IEEE
-// operations, so results do not depend on the CPU.
+// operations (the exponential is the C library's call in all of them).
 
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
 fn forward_kernel(act: Activation, x: &[f32], y: &mut [f32]) {
