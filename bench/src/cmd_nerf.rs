@@ -88,12 +88,14 @@ struct CloudArgs {
     /// Checkpoint written by `nerf train`.
     #[arg(long)]
     model: PathBuf,
-    /// Density threshold σ, 1/m.
+    /// Density threshold σ, 1/m; several, comma-separated (`3,10,30`), make one cloud each from
+    /// one query of the grid.
+    #[arg(long, value_delimiter = ',', required = true)]
+    sigma: Vec<f32>,
+    /// Output PLY (binary little-endian, with colours); with several σ it must contain
+    /// `{sigma}`, replaced by each threshold (`clouds/sigma_{sigma}.ply`).
     #[arg(long)]
-    sigma: f32,
-    /// Output PLY (binary little-endian, with colours).
-    #[arg(long)]
-    out: PathBuf,
+    out: String,
     /// Grid cells along the longest axis of the bound.
     #[arg(long, default_value_t = 256)]
     resolution: usize,
@@ -358,17 +360,23 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
 }
 
 fn cloud(a: CloudArgs) -> anyhow::Result<()> {
+    if a.sigma.len() > 1 && !a.out.contains("{sigma}") {
+        anyhow::bail!("--out `{}`: with {} thresholds it must contain `{{sigma}}`", a.out, a.sigma.len());
+    }
     let trainer = checkpoint::load(&a.model)?;
     let cfg = DensityCloudConfig {
         resolution: a.resolution,
-        sigma: a.sigma,
         visible_only: a.visible,
         first_hit_weight: a.first_hit_weight,
         ..Default::default()
     };
     let t = Instant::now();
-    let cloud = nerf::density_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &cfg)?;
-    pipeline::cloud::write_ply(&a.out, &cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
-    println!("{} points with σ > {} /m in {:.1} s; wrote {}", cloud.len(), a.sigma, t.elapsed().as_secs_f64(), a.out.display());
+    let clouds = nerf::density_clouds(&trainer.model, &trainer.grid, &trainer.cameras, &cfg, &a.sigma)?;
+    for (sigma, cloud) in a.sigma.iter().zip(&clouds) {
+        let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
+        pipeline::cloud::write_ply(&out, cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
+        println!("{} points with σ > {sigma} /m; wrote {}", cloud.len(), out.display());
+    }
+    println!("{} cloud(s) in {:.1} s", clouds.len(), t.elapsed().as_secs_f64());
     Ok(())
 }

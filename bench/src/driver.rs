@@ -376,22 +376,21 @@ fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::R
     let model = path_arg(&job.dir.join("nerf/train/model.ggnerf"))?;
     let sigmas: Vec<String> = n.sigma_sweep.iter().map(|s| s.to_string()).collect();
     job.stage("nerf_sweep", &format!("{nerf_key}|{}|{}", sigmas.join(","), n.resolution), |dir| {
-        for s in &sigmas {
-            let out = path_arg(&dir.join(format!("sigma_{s}.ply")))?;
-            crate::run_cli(&args(&[
-                "nerf",
-                "cloud",
-                "--model",
-                &model,
-                "--sigma",
-                s,
-                "--resolution",
-                &n.resolution.to_string(),
-                "--visible",
-                "--out",
-                &out,
-            ]))?;
-        }
+        // One call: the grid is queried and the visibility images rendered once for every σ.
+        let out = path_arg(&dir.join("sigma_{sigma}.ply"))?;
+        crate::run_cli(&args(&[
+            "nerf",
+            "cloud",
+            "--model",
+            &model,
+            "--sigma",
+            &sigmas.join(","),
+            "--resolution",
+            &n.resolution.to_string(),
+            "--visible",
+            "--out",
+            &out,
+        ]))?;
         Ok(())
     })?;
     let surfaces = reference_surfaces(scene);

@@ -2,7 +2,10 @@
 //! here into PNGs and a `transforms.json`, so the tests do not depend on the renderer.
 use glam::{Vec2, Vec3};
 use pipeline::nerf::checkpoint;
-use pipeline::nerf::{BackgroundMode, Dataset, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, psnr, render_view_bg};
+use pipeline::nerf::{
+    BackgroundMode, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, OccupancyConfig, Ray, Trainer, density_cloud,
+    density_clouds, psnr, render_view_bg,
+};
 use pipeline::nn::{AdamConfig, HashEncodingConfig};
 use scenes::frame::TransformsJson;
 use scenes::{Camera, Rig};
@@ -277,6 +280,32 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     }
     assert!(checked > 25_000, "{checked}");
     assert!(trainer.grid.occupancy() < 0.5, "the grid skips little: {}", trainer.grid.occupancy());
+
+    // Density clouds at two thresholds from one query equal the clouds made one at a time, the
+    // higher threshold's is a subset, and the dense cloud lies on the solids.
+    let cfg = DensityCloudConfig { resolution: 96, visible_only: true, ..Default::default() };
+    let both = density_clouds(&trainer.model, &trainer.grid, &trainer.cameras, &cfg, &[10.0, 30.0]).unwrap();
+    for (sigma, cloud) in [10.0, 30.0].into_iter().zip(&both) {
+        let one =
+            density_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &DensityCloudConfig { sigma, ..cfg.clone() }).unwrap();
+        assert_eq!(one.points, cloud.points, "σ = {sigma}: points");
+        assert_eq!(one.colors, cloud.colors, "σ = {sigma}: colours");
+    }
+    let lower: std::collections::HashSet<[u32; 3]> = both[0].points.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    assert!(both[1].len() < both[0].len() && both[1].points.iter().all(|p| lower.contains(&p.to_array().map(f32::to_bits))));
+    // Above the plane (below it nothing is observed, and the density there is whatever the
+    // initialisation left), the dense cloud lies on the solids.
+    let near_solid = |p: &Vec3| {
+        let to_box = (p.clamp(BOX_MIN, BOX_MAX) - *p).length();
+        let to_sphere = ((*p - SPHERE_C).length() - SPHERE_R).abs();
+        to_box.min(to_sphere).min(p.z.abs()) < 0.03
+    };
+    let above: Vec<&Vec3> = both[1].points.iter().filter(|p| p.z > 0.0).collect();
+    let on = above.iter().filter(|p| near_solid(p)).count();
+    eprintln!("σ > 30: {} points, {} above the plane, {on} of them within 3 cm of a surface", both[1].len(), above.len());
+    assert!(above.len() > 50 && on as f32 > 0.8 * above.len() as f32, "{on} of {} points near a surface", above.len());
+    assert!(density_clouds(&trainer.model, &trainer.grid, &trainer.cameras, &cfg, &[]).is_err());
+    assert!(density_clouds(&trainer.model, &trainer.grid, &trainer.cameras, &cfg, &[10.0, f32::NAN]).is_err());
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -79,34 +79,53 @@ pub fn density_cloud(
     cameras: &[Camera],
     cfg: &DensityCloudConfig,
 ) -> Result<PointCloud> {
+    let mut clouds = density_clouds(model, grid, cameras, cfg, &[cfg.sigma])?;
+    Ok(clouds.remove(0))
+}
+
+/// The density clouds at each threshold of `sigmas` (1/m), each the [`density_cloud`] of `cfg`
+/// with that σ (`cfg.sigma` itself is not used): the grid is queried, the visibility images
+/// rendered and the colours computed once for all of them.
+pub fn density_clouds(
+    model: &NerfModel,
+    grid: &OccupancyGrid,
+    cameras: &[Camera],
+    cfg: &DensityCloudConfig,
+    sigmas: &[f32],
+) -> Result<Vec<PointCloud>> {
     if cfg.resolution < 2 || cfg.resolution > 2048 {
         return Err(PipelineError::invalid("resolution", format!("{} is not in [2, 2048]", cfg.resolution)));
     }
-    if !cfg.sigma.is_finite() || cfg.sigma < 0.0 {
-        return Err(PipelineError::invalid("sigma", format!("{} must be a non-negative number", cfg.sigma)));
+    if sigmas.is_empty() {
+        return Err(PipelineError::invalid("sigma", "no density threshold given"));
+    }
+    if let Some(bad) = sigmas.iter().find(|s| !s.is_finite() || **s < 0.0) {
+        return Err(PipelineError::invalid("sigma", format!("{bad} must be a non-negative number")));
     }
     if cfg.visible_only && cameras.is_empty() {
         return Err(PipelineError::invalid("cameras", "visible_only needs at least one camera"));
     }
+    let lowest = sigmas.iter().copied().fold(f32::INFINITY, f32::min);
     let ext = model.region.extent();
     let h = ext.max_element() / cfg.resolution as f32;
     let dims = (ext / h).ceil().as_uvec3().max(glam::UVec3::ONE);
     let (nx, ny, nz) = (dims.x as usize, dims.y as usize, dims.z as usize);
-    let mut kept = Vec::new();
-    // One z-slab at a time keeps memory bounded.
+    // Grid points above the lowest threshold, with their σ; one z-slab at a time keeps memory
+    // bounded.
+    let mut kept: Vec<(Vec3, f32)> = Vec::new();
     for z in 0..nz {
         let slab: Vec<Vec3> = (0..nx * ny)
             .map(|i| model.region.min + Vec3::new((i % nx) as f32 + 0.5, (i / nx) as f32 + 0.5, z as f32 + 0.5) * h)
             .filter(|p| model.region.contains(*p))
             .collect();
         let sigma = model.query_density(&slab);
-        kept.extend(slab.iter().zip(&sigma).filter(|(_, s)| **s > cfg.sigma).map(|(p, _)| *p));
+        kept.extend(slab.iter().zip(&sigma).filter(|(_, s)| **s > lowest).map(|(p, s)| (*p, *s)));
     }
     if cfg.visible_only {
         let hits: Vec<FirstHit> = cameras.iter().map(|c| first_hits(model, grid, c, cfg)).collect();
         kept = kept
             .into_par_iter()
-            .filter(|p| {
+            .filter(|(p, _)| {
                 hits.iter().any(|fh| match fh.camera.project(*p) {
                     Some((px, z))
                         if px.x >= 0.0 && px.y >= 0.0 && px.x < fh.camera.width as f32 && px.y < fh.camera.height as f32 =>
@@ -118,8 +137,16 @@ pub fn density_cloud(
             })
             .collect();
     }
-    let colors = point_colors(model, &kept, cameras);
-    Ok(PointCloud { points: kept, colors, normals: Vec::new() })
+    let points: Vec<Vec3> = kept.iter().map(|(p, _)| *p).collect();
+    let colors = point_colors(model, &points, cameras);
+    Ok(sigmas
+        .iter()
+        .map(|&s| {
+            let (points, colors) =
+                kept.iter().zip(&colors).filter(|((_, sigma), _)| *sigma > s).map(|((p, _), c)| (*p, *c)).unzip();
+            PointCloud { points, colors, normals: Vec::new() }
+        })
+        .collect())
 }
 
 /// Colour (linear RGB) of each point seen from the nearest camera (or from above without cameras).

@@ -17,7 +17,7 @@ pub mod occupancy;
 pub mod render;
 pub mod train;
 
-pub use cloud::{DensityCloudConfig, density_cloud};
+pub use cloud::{DensityCloudConfig, density_cloud, density_clouds};
 pub use data::{Aabb, Dataset, LoadOptions, View};
 pub use eval::{ViewMetrics, evaluate, psnr, ssim};
 pub use model::{BackgroundMode, NerfConfig, NerfModel, OccupancyConfig};
