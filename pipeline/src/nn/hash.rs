@@ -21,9 +21,10 @@ use serde::{Deserialize, Serialize};
 /// | `n_min` (N_min) | 16 | 16 |
 /// | `n_max` (N_max) | 1024 | 2048 · aabb_scale |
 ///
-/// T = 2¹⁵ keeps the tables at 0.93 M parameters (3.7 MB, with Adam's moments 11 MB): every step
-/// clears, and Adam sweeps, the whole table, and at 2¹⁷ (3.3 M) that sweep and the cache misses
-/// of the lookups cost more than the finer levels gained in a run of a few minutes on 2 cores.
+/// T = 2¹⁵ keeps the tables at 0.93 M parameters (3.7 MB, with Adam's moments 11 MB): Adam
+/// sweeps (and clears the gradient of) the whole table every step, and at 2¹⁷ (3.3 M) that sweep
+/// and the cache misses of the lookups cost more than the finer levels gained in a run of a few
+/// minutes on 2 cores.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HashEncodingConfig {
