@@ -71,28 +71,29 @@ impl Activation {
     }
 }
 
-// The kernels run one loop per variant (not a `match` per element) so that each loop vectorises,
-// compiled for AVX-512 and AVX2 as well and picked at run time; every version does the same IEEE
-// operations (the exponential is the C library's call in all of them).
+// The kernels run one loop per variant (not a `match` per element) so that each loop vectorises;
+// they are CPU-dispatched (the exponential is the C library's call in every version).
 
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
-fn forward_kernel(act: Activation, x: &[f32], y: &mut [f32]) {
-    match act {
-        Activation::None => y.copy_from_slice(x),
-        Activation::Relu => y.iter_mut().zip(x).for_each(|(y, &x)| *y = x.max(0.0)),
-        _ => y.iter_mut().zip(x).for_each(|(y, &x)| *y = act.value(x)),
+cpu_dispatched! {
+    fn forward_kernel(act: Activation, x: &[f32], y: &mut [f32]) {
+        match act {
+            Activation::None => y.copy_from_slice(x),
+            Activation::Relu => y.iter_mut().zip(x).for_each(|(y, &x)| *y = x.max(0.0)),
+            _ => y.iter_mut().zip(x).for_each(|(y, &x)| *y = act.value(x)),
+        }
     }
 }
 
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
-fn backward_kernel(act: Activation, x: &[f32], y: &[f32], dy: &mut [f32]) {
-    match act {
-        Activation::None => {}
-        Activation::Relu => dy.iter_mut().zip(x).for_each(|(d, &x)| *d = if x > 0.0 { *d } else { 0.0 }),
-        Activation::Sigmoid => dy.iter_mut().zip(y).for_each(|(d, &y)| *d *= y * (1.0 - y)),
-        _ => {
-            for ((d, &x), &y) in dy.iter_mut().zip(x).zip(y) {
-                *d *= act.derivative(x, y);
+cpu_dispatched! {
+    fn backward_kernel(act: Activation, x: &[f32], y: &[f32], dy: &mut [f32]) {
+        match act {
+            Activation::None => {}
+            Activation::Relu => dy.iter_mut().zip(x).for_each(|(d, &x)| *d = if x > 0.0 { *d } else { 0.0 }),
+            Activation::Sigmoid => dy.iter_mut().zip(y).for_each(|(d, &y)| *d *= y * (1.0 - y)),
+            _ => {
+                for ((d, &x), &y) in dy.iter_mut().zip(x).zip(y) {
+                    *d *= act.derivative(x, y);
+                }
             }
         }
     }

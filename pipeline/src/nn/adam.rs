@@ -98,25 +98,24 @@ struct AdamStep {
     sparse: bool,
 }
 
-/// Adam on one chunk of parameters; zeroes the chunk's gradient. Compiled for AVX-512 and AVX2
-/// as well, picked at run time (the square root and division dominate and vectorise); every
-/// element's arithmetic is the same IEEE operations in each version, so results do not depend on
-/// the CPU.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
-fn adam_chunk(k: &AdamStep, p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32]) {
-    let n = p.len();
-    let (g, m, v) = (&mut g[..n], &mut m[..n], &mut v[..n]);
-    // Branch-free (the skip is a select), so the loop vectorises.
-    for i in 0..n {
-        let gi = g[i] + k.l2 * p[i];
-        let mi = k.b1 * m[i] + (1.0 - k.b1) * gi;
-        let vi = k.b2 * v[i] + (1.0 - k.b2) * gi * gi;
-        let pi = p[i] - k.step * mi / (vi.sqrt() + k.eps);
-        let skip = k.sparse && g[i] == 0.0;
-        m[i] = if skip { m[i] } else { mi };
-        v[i] = if skip { v[i] } else { vi };
-        p[i] = if skip { p[i] } else { pi };
-        g[i] = 0.0;
+cpu_dispatched! {
+    /// Adam on one chunk of parameters; zeroes the chunk's gradient. Dispatched (its square roots
+    /// and divisions dominate, and vectorise).
+    fn adam_chunk(k: &AdamStep, p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32]) {
+        let n = p.len();
+        let (g, m, v) = (&mut g[..n], &mut m[..n], &mut v[..n]);
+        // Branch-free (the skip is a select), so the loop vectorises.
+        for i in 0..n {
+            let gi = g[i] + k.l2 * p[i];
+            let mi = k.b1 * m[i] + (1.0 - k.b1) * gi;
+            let vi = k.b2 * v[i] + (1.0 - k.b2) * gi * gi;
+            let pi = p[i] - k.step * mi / (vi.sqrt() + k.eps);
+            let skip = k.sparse && g[i] == 0.0;
+            m[i] = if skip { m[i] } else { mi };
+            v[i] = if skip { v[i] } else { vi };
+            p[i] = if skip { p[i] } else { pi };
+            g[i] = 0.0;
+        }
     }
 }
 

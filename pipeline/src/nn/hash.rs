@@ -224,55 +224,55 @@ struct Level {
     column: usize,
 }
 
-// The two kernels below are compiled for AVX-512 and AVX2 as well and picked at run time (the
-// index and weight arithmetic and the gathers vectorise); each version does the same IEEE
-// operations in the same order, so the encoding does not depend on the CPU.
+// The two kernels below are CPU-dispatched: the index and weight arithmetic vectorises.
 
-/// Encodes `points` on one level into columns `column .. column + F` of `rows` (`width` wide).
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
-fn encode_level<const F: usize>(level: &Level, table: &[f32], points: &[[f32; 3]], rows: &mut [f32], width: usize) {
-    assert_eq!(table.len(), level.size * F, "encode_level: table size");
-    let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
-    for (block, block_rows) in points.chunks(LANES).zip(rows.chunks_mut(LANES * width)) {
-        block_corners(level, block, &mut idx, &mut w);
-        let mut acc = [[0.0f32; LANES]; F];
-        for c in 0..8 {
-            for f in 0..F {
-                for k in 0..LANES {
-                    let e = idx[c][k] as usize * F + f;
-                    debug_assert!(e < table.len());
-                    // SAFETY: `block_corners` returns entries below `level.size` (masked by
-                    // size − 1 on hashed levels, whose size is a power of two; at most
-                    // (res + 1)³ − 1 < size on dense ones), and `table` holds size × F floats
-                    // (asserted above). Unchecked, the gather vectorises.
-                    acc[f][k] += w[c][k] * unsafe { *table.get_unchecked(e) };
+cpu_dispatched! {
+    /// Encodes `points` on one level into columns `column .. column + F` of `rows` (`width` wide).
+    fn encode_level<const F: usize>(level: &Level, table: &[f32], points: &[[f32; 3]], rows: &mut [f32], width: usize) {
+        assert_eq!(table.len(), level.size * F, "encode_level: table size");
+        let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
+        for (block, block_rows) in points.chunks(LANES).zip(rows.chunks_mut(LANES * width)) {
+            block_corners(level, block, &mut idx, &mut w);
+            let mut acc = [[0.0f32; LANES]; F];
+            for c in 0..8 {
+                for f in 0..F {
+                    for k in 0..LANES {
+                        let e = idx[c][k] as usize * F + f;
+                        debug_assert!(e < table.len());
+                        // SAFETY: `block_corners` returns entries below `level.size` (masked by
+                        // size − 1 on hashed levels, whose size is a power of two; at most
+                        // (res + 1)³ − 1 < size on dense ones), and `table` holds size × F floats
+                        // (asserted above). Unchecked, the gather vectorises.
+                        acc[f][k] += w[c][k] * unsafe { *table.get_unchecked(e) };
+                    }
                 }
             }
-        }
-        for (k, row) in block_rows.chunks_exact_mut(width).enumerate() {
-            for f in 0..F {
-                row[level.column + f] = acc[f][k];
+            for (k, row) in block_rows.chunks_exact_mut(width).enumerate() {
+                for f in 0..F {
+                    row[level.column + f] = acc[f][k];
+                }
             }
         }
     }
 }
 
-/// Adds one level's table gradient into `grad` (the level's entries × F) from ∂L/∂rows `dout`,
-/// point by point in order (so the sums do not depend on the blocking).
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
-fn backward_level<const F: usize>(level: &Level, grad: &mut [f32], points: &[[f32; 3]], dout: &[f32], width: usize) {
-    let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
-    for (block, block_rows) in points.chunks(LANES).zip(dout.chunks(LANES * width)) {
-        block_corners(level, block, &mut idx, &mut w);
-        for (k, row) in block_rows.chunks_exact(width).enumerate() {
-            let d: [f32; F] = std::array::from_fn(|f| row[level.column + f]);
-            if d.iter().all(|v| *v == 0.0) {
-                continue;
-            }
-            for c in 0..8 {
-                let e = &mut grad[idx[c][k] as usize * F..idx[c][k] as usize * F + F];
-                for f in 0..F {
-                    e[f] += w[c][k] * d[f];
+cpu_dispatched! {
+    /// Adds one level's table gradient into `grad` (the level's entries × F) from ∂L/∂rows `dout`,
+    /// point by point in order (so the sums do not depend on the blocking).
+    fn backward_level<const F: usize>(level: &Level, grad: &mut [f32], points: &[[f32; 3]], dout: &[f32], width: usize) {
+        let (mut idx, mut w) = ([[0u32; LANES]; 8], [[0f32; LANES]; 8]);
+        for (block, block_rows) in points.chunks(LANES).zip(dout.chunks(LANES * width)) {
+            block_corners(level, block, &mut idx, &mut w);
+            for (k, row) in block_rows.chunks_exact(width).enumerate() {
+                let d: [f32; F] = std::array::from_fn(|f| row[level.column + f]);
+                if d.iter().all(|v| *v == 0.0) {
+                    continue;
+                }
+                for c in 0..8 {
+                    let e = &mut grad[idx[c][k] as usize * F..idx[c][k] as usize * F + F];
+                    for f in 0..F {
+                        e[f] += w[c][k] * d[f];
+                    }
                 }
             }
         }

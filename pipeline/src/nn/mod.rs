@@ -2,6 +2,17 @@
 //! differences: dense layers (SGEMM from `matrixmultiply`, batches split across rayon workers),
 //! activations, MLPs, the multiresolution hash encoding, the spherical-harmonics direction
 //! encoding and Adam. Batches are row-major `rows × width` slices of `f32`.
+
+/// Compiles the element-wise kernel it wraps for AVX-512 and AVX2+FMA as well as baseline x86-64,
+/// the best version picked at run time (`multiversion`). Rust never fuses a·b + c into an FMA on
+/// its own, so every version does the same IEEE operations and gives the same results.
+macro_rules! cpu_dispatched {
+    ($kernel:item) => {
+        #[multiversion::multiversion(targets("x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl", "x86_64+avx2+fma"))]
+        $kernel
+    };
+}
+
 pub mod activation;
 pub mod adam;
 pub mod dense;
