@@ -6,7 +6,11 @@
 //! colours are scaled to [0, 1] by 255 / 65535, float colours are taken as they are. Other
 //! properties and other elements (faces, …) are skipped, lists included. Malformed files give a
 //! [`PipelineError::Parse`] naming the line (ASCII and header), or element, instance and
-//! property (binary).
+//! property (binary). Element counts are never trusted for allocation: in a binary file the
+//! elements up to the vertices must fit in the bytes after the header (count × the smallest
+//! record: every scalar, every list's count) before anything is read, and reservations are capped
+//! by the file's size. An element without properties takes no bytes and is skipped at once
+//! (whatever its count).
 //!
 //! Writing emits `float x y z`, then `float nx ny nz` when the cloud has normals, then
 //! `uchar red green blue` when it has colours (value × 255, rounded, clamped; no transfer
@@ -38,6 +42,37 @@ enum Scalar {
     U32,
     F32,
     F64,
+}
+
+impl Element {
+    /// Bytes one binary instance takes at least: every scalar, and the count of every list.
+    fn min_record_bytes(&self) -> usize {
+        self.properties
+            .iter()
+            .map(|p| match p.kind {
+                PropKind::Scalar(s) => s.size(),
+                PropKind::List { count, .. } => count.size(),
+            })
+            .sum()
+    }
+
+    /// Where `available` bytes end inside this element's instances when it has no lists (all
+    /// instances the same size): (instance, property), 0-based.
+    fn end_inside(&self, available: usize) -> Option<(usize, &str)> {
+        let record = self.min_record_bytes();
+        if record == 0 || self.properties.iter().any(|p| matches!(p.kind, PropKind::List { .. })) {
+            return None;
+        }
+        let mut at = available % record;
+        for p in &self.properties {
+            let PropKind::Scalar(s) = p.kind else { return None };
+            if at < s.size() {
+                return Some((available / record, &p.name));
+            }
+            at -= s.size();
+        }
+        None
+    }
 }
 
 impl Scalar {
@@ -235,6 +270,17 @@ fn vertex_map(path: &Path, element: &Element) -> Result<VertexMap> {
     Ok(VertexMap { xyz, normal, colour })
 }
 
+/// Reserves room for `n` more vertices in the arrays `map` fills.
+fn reserve(cloud: &mut PointCloud, map: &VertexMap, n: usize) {
+    cloud.points.reserve(n);
+    if map.normal.is_some() {
+        cloud.normals.reserve(n);
+    }
+    if map.colour.is_some() {
+        cloud.colors.reserve(n);
+    }
+}
+
 fn push_vertex(cloud: &mut PointCloud, map: &VertexMap, values: &[f64]) {
     let v = |i: [usize; 3]| Vec3::new(values[i[0]] as f32, values[i[1]] as f32, values[i[2]] as f32);
     cloud.points.push(v(map.xyz));
@@ -275,6 +321,13 @@ fn read_ascii(path: &Path, header: &Header, vi: usize, map: &VertexMap, body: &[
     for (ei, element) in header.elements.iter().enumerate() {
         if ei > vi {
             break; // nothing after the vertices is needed
+        }
+        if element.properties.is_empty() {
+            continue; // its instances are empty lines, which are skipped anyway
+        }
+        if ei == vi {
+            // A value and its separator take two bytes at least, so the body caps the count.
+            reserve(cloud, map, element.count.min(body.len() / (2 * element.properties.len()) + 1));
         }
         for instance in 0..element.count {
             let Some((ln, line)) = lines.next() else {
@@ -341,14 +394,41 @@ fn read_binary(
     big: bool,
     cloud: &mut PointCloud,
 ) -> Result<()> {
+    // The elements up to the vertices must fit in the body before anything is reserved or read:
+    // a count the file cannot hold is an error naming the element, not an allocation.
+    let mut need = 0usize;
+    for element in &header.elements[..=vi] {
+        let record = element.min_record_bytes();
+        match element.count.checked_mul(record).and_then(|b| b.checked_add(need)) {
+            Some(b) if b <= body.len() => need = b,
+            total => {
+                let total = total.map_or_else(|| "more than 2^64".to_string(), |b| b.to_string());
+                let end = element.end_inside(body.len() - need).map_or_else(String::new, |(instance, prop)| {
+                    format!(": the file ends inside instance {instance} property `{prop}`")
+                });
+                return Err(parse_err(
+                    path,
+                    format!(
+                        "element `{}`: {} instances of at least {record} bytes each (with the elements before it, {total} bytes) do not fit in the {} bytes after the header{end}",
+                        element.name,
+                        element.count,
+                        body.len()
+                    ),
+                ));
+            }
+        }
+    }
     let mut pos = 0usize;
     let mut values = Vec::new();
     for (ei, element) in header.elements.iter().enumerate() {
         if ei > vi {
             break;
         }
+        if element.properties.is_empty() {
+            continue; // zero bytes per instance: nothing to read, whatever the count
+        }
         if ei == vi {
-            cloud.points.reserve(element.count);
+            reserve(cloud, map, element.count); // at most body.len() / record, checked above
         }
         for instance in 0..element.count {
             values.clear();
@@ -383,10 +463,11 @@ fn read_binary(
                             ));
                         }
                         let start = pos;
-                        pos += count.size() + n as usize * item.size();
-                        if pos > body.len() {
-                            return Err(short("list", start));
-                        }
+                        pos = (n as usize)
+                            .checked_mul(item.size())
+                            .and_then(|b| b.checked_add(pos + count.size()))
+                            .filter(|&end| end <= body.len())
+                            .ok_or_else(|| short("list", start))?;
                         values.push(0.0);
                     }
                 }

@@ -167,8 +167,8 @@ impl NerfConfig {
     pub fn validate(&self) -> crate::error::Result<()> {
         use crate::error::PipelineError;
         let e = &self.encoding;
-        if e.levels == 0 || self.geo_features == 0 {
-            return Err(PipelineError::invalid("config", "encoding.levels and geo_features must be positive"));
+        if e.levels == 0 {
+            return Err(PipelineError::invalid("config.encoding.levels", "0: must be positive"));
         }
         if !crate::nn::SUPPORTED_FEATURES.contains(&e.features) {
             return Err(PipelineError::invalid(
@@ -188,9 +188,47 @@ impl NerfConfig {
         if self.occupancy.resolution == 0 || self.occupancy.resolution > 1024 {
             return Err(PipelineError::invalid("config.occupancy.resolution", "must be in 1..=1024"));
         }
+        // Network shape: a zero width used to panic deep in the first forward pass.
+        for (field, value, max) in [
+            ("geo_features", self.geo_features, MAX_WIDTH),
+            ("density_hidden", self.density_hidden, MAX_WIDTH),
+            ("color_hidden", self.color_hidden, MAX_WIDTH),
+        ] {
+            if !(1..=max).contains(&value) {
+                return Err(PipelineError::invalid(format!("config.{field}"), format!("{value}: must be in 1..={max}")));
+            }
+        }
+        for (field, value) in [("density_layers", self.density_layers), ("color_layers", self.color_layers)] {
+            if value > MAX_HIDDEN_LAYERS {
+                return Err(PipelineError::invalid(
+                    format!("config.{field}"),
+                    format!("{value}: must be at most {MAX_HIDDEN_LAYERS}"),
+                ));
+            }
+        }
+        self.adam.validate("config.adam")?;
+        if !(self.mlp_l2 >= 0.0 && self.mlp_l2.is_finite()) {
+            return Err(PipelineError::invalid("config.mlp_l2", format!("{}: must be finite and non-negative", self.mlp_l2)));
+        }
+        // Sampling.
+        if self.max_samples_per_ray == 0 {
+            return Err(PipelineError::invalid("config.max_samples_per_ray", "0: must be at least 1"));
+        }
+        if !(self.min_transmittance > 0.0 && self.min_transmittance < 1.0) {
+            return Err(PipelineError::invalid(
+                "config.min_transmittance",
+                format!("{}: must be in (0, 1)", self.min_transmittance),
+            ));
+        }
         Ok(())
     }
 }
+
+/// Widest MLP layer (and most geometric features) [`NerfConfig::validate`] accepts; instant-ngp
+/// uses 64.
+pub const MAX_WIDTH: usize = 1024;
+/// Most hidden layers per MLP [`NerfConfig::validate`] accepts; instant-ngp uses 1 and 2.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
 
 /// The trainable parts of a NeRF and the bounds they live in.
 #[derive(Debug, Clone, PartialEq)]
@@ -236,7 +274,9 @@ pub struct SampleCache {
 }
 
 impl NerfModel {
-    /// A freshly initialised model for the scene bound `region` (world m).
+    /// A freshly initialised model for the scene bound `region` (world m). `config` must pass
+    /// [`NerfConfig::validate`] (the trainer and the checkpoint loader check it first); a zero
+    /// layer width panics.
     pub fn new(config: NerfConfig, region: Aabb) -> NerfModel {
         let bound = region.scaled(config.bound_scale);
         let s = config.seed;
@@ -425,6 +465,35 @@ mod tests {
         assert!((two.bound.min - want.min).abs().max_element() < 1e-6 && (two.bound.max - want.max).abs().max_element() < 1e-6);
         assert_eq!(one.step_size(), two.step_size());
         assert!(NerfConfig { bound_scale: 0.5, ..Default::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn unusable_configs_are_refused_naming_the_field() {
+        assert!(NerfConfig::default().validate().is_ok());
+        let err = |c: NerfConfig| c.validate().unwrap_err().to_string();
+        let d = NerfConfig::default;
+        for (cfg, field) in [
+            (NerfConfig { density_hidden: 0, ..d() }, "config.density_hidden"),
+            (NerfConfig { color_hidden: 0, ..d() }, "config.color_hidden"),
+            (NerfConfig { color_hidden: 1 << 20, ..d() }, "config.color_hidden"),
+            (NerfConfig { geo_features: 0, ..d() }, "config.geo_features"),
+            (NerfConfig { density_layers: 1000, ..d() }, "config.density_layers"),
+            (NerfConfig { color_layers: 17, ..d() }, "config.color_layers"),
+            (NerfConfig { adam: AdamConfig { beta1: 1.0, ..Default::default() }, ..d() }, "config.adam.beta1"),
+            (NerfConfig { adam: AdamConfig { beta2: 1.5, ..Default::default() }, ..d() }, "config.adam.beta2"),
+            (NerfConfig { adam: AdamConfig { lr: -1e-2, ..Default::default() }, ..d() }, "config.adam.lr"),
+            (NerfConfig { adam: AdamConfig { epsilon: 0.0, ..Default::default() }, ..d() }, "config.adam.epsilon"),
+            (NerfConfig { mlp_l2: f32::NAN, ..d() }, "config.mlp_l2"),
+            (NerfConfig { max_samples_per_ray: 0, ..d() }, "config.max_samples_per_ray"),
+            (NerfConfig { min_transmittance: 0.0, ..d() }, "config.min_transmittance"),
+            (NerfConfig { min_transmittance: 1.0, ..d() }, "config.min_transmittance"),
+            (NerfConfig { min_transmittance: f32::NAN, ..d() }, "config.min_transmittance"),
+        ] {
+            let e = err(cfg);
+            assert!(e.contains(field), "{field}: {e}");
+        }
+        // No hidden layers is a linear map, which is allowed.
+        assert!(NerfConfig { density_layers: 0, ..d() }.validate().is_ok());
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! Training: rays drawn uniformly over the pixels of all training views, marched through the
 //! occupancy grid, rendered in front of a random or learned background colour (see
 //! [`BackgroundMode`]), an L2 loss, the exact
-//! backward pass and Adam.
+//! backward pass and Adam. [`Trainer::try_step`] stops with an error naming the step on a
+//! non-finite loss, gradient or parameter; [`Trainer::check_finite`] is the test to run before a
+//! checkpoint is written.
 //!
 //! Every random choice is `scenes::rng` of (seed, step, ray, dimension) and every parallel
 //! reduction runs over fixed chunks in a fixed order, so a run is reproducible for a seed at any
@@ -145,8 +147,61 @@ impl Trainer {
         Ok(())
     }
 
-    /// One training step.
+    /// One training step, unchecked: a NaN loss or gradient is applied like any other and
+    /// poisons the model. Prefer [`Self::try_step`], which stops on it.
     pub fn step(&mut self, data: &Dataset) -> StepStats {
+        self.advance(data, false).0
+    }
+
+    /// One training step that stops with an error naming the step when the batch's loss, a
+    /// gradient or, after the update, a parameter is not finite (NaN or ±∞). On a non-finite
+    /// loss or gradient the update is not applied, so the parameters stay those before the step
+    /// (the step counter and the occupancy grid have moved on); a non-finite parameter after the
+    /// update is left in place, and [`Self::check_finite`] keeps refusing it.
+    pub fn try_step(&mut self, data: &Dataset) -> Result<StepStats> {
+        let (stats, refused) = self.advance(data, true);
+        if let Some(e) = refused {
+            return Err(e);
+        }
+        self.check_finite()?;
+        Ok(stats)
+    }
+
+    /// Whether every parameter, Adam moment and grid density is finite; else an error naming the
+    /// step, the tensor (as the checkpoint names it) and the first bad entry. Run it before
+    /// writing a checkpoint: a non-finite model must not be saved.
+    pub fn check_finite(&self) -> Result<()> {
+        let m = &self.model;
+        let mut tensors: Vec<(String, &[f32])> = vec![("encoding".into(), &m.encoding.params)];
+        for (part, layers) in [("density", &m.density.layers), ("color", &m.color.layers), ("background", &m.background.layers)] {
+            for (i, l) in layers.iter().enumerate() {
+                tensors.push((format!("{part}.{i}.w"), &l.weights));
+                tensors.push((format!("{part}.{i}.b"), &l.bias));
+            }
+        }
+        tensors.push(("adam.encoding.m".into(), &self.adam_encoding.m));
+        tensors.push(("adam.encoding.v".into(), &self.adam_encoding.v));
+        for (part, states) in
+            [("density", &self.adam_density), ("color", &self.adam_color), ("background", &self.adam_background)]
+        {
+            for (i, st) in states.iter().enumerate() {
+                tensors.push((format!("adam.{part}.{i}.w.m"), &st.m));
+                tensors.push((format!("adam.{part}.{i}.w.v"), &st.v));
+            }
+        }
+        tensors.push(("grid.density".into(), &self.grid.density));
+        match first_non_finite(tensors.iter().map(|(n, t)| (n.as_str(), *t))) {
+            Some((name, i, v)) => Err(PipelineError::invalid(
+                format!("NeRF after step {}", self.step),
+                format!("`{name}`[{i}] is {v}: a non-finite model is neither trained on nor saved"),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// One training step; with `guard`, a non-finite loss or gradient is not applied and comes
+    /// back as the error beside the stats.
+    fn advance(&mut self, data: &Dataset, guard: bool) -> (StepStats, Option<PipelineError>) {
         let t_start = Instant::now();
         self.step += 1;
         let step = self.step;
@@ -278,6 +333,17 @@ impl Trainer {
         stats.distortion = (dist / n_rays as f64) as f32;
         stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
         stats.t_composite = t.elapsed().as_secs_f64();
+        if guard && !(stats.loss.is_finite() && stats.distortion.is_finite()) {
+            stats.seconds = t_start.elapsed().as_secs_f64();
+            let e = PipelineError::invalid(
+                format!("training step {step}"),
+                format!(
+                    "loss {} (distortion {}) is not finite; the step was not applied (a NaN pixel in the data, or a diverged model)",
+                    stats.loss, stats.distortion
+                ),
+            );
+            return (stats, Some(e));
+        }
 
         // Backward and Adam.
         // Zero on the first step; Adam leaves every gradient it consumes at zero (the NeRF's
@@ -288,6 +354,21 @@ impl Trainer {
             self.model.backward(cache, &buf.dsigma, &buf.drgb, &mut grads);
         }
         self.model.background_backward(bg_cache, &dbg, &mut grads.background);
+        if guard {
+            let mut named: Vec<(String, &[f32])> = vec![("encoding".into(), &grads.encoding)];
+            for (part, layers) in [("density", &grads.density), ("color", &grads.color), ("background", &grads.background)] {
+                named.extend(layers.iter().enumerate().map(|(i, g)| (format!("{part}.{i}.w"), g.weights.as_slice())));
+            }
+            if let Some((name, i, v)) = first_non_finite(named.iter().map(|(n, t)| (n.as_str(), *t))) {
+                let e = PipelineError::invalid(
+                    format!("training step {step}"),
+                    format!("the gradient of `{name}`[{i}] is {v}; the step was not applied"),
+                );
+                // `grads` is dropped here (Adam did not consume it): the next step starts from zeros.
+                stats.seconds = t_start.elapsed().as_secs_f64();
+                return (stats, Some(e));
+            }
+        }
         let t = Instant::now();
         let adam = &cfg.adam;
         adam.update(step, &mut self.model.encoding.params, &mut grads.encoding, &mut self.adam_encoding, 0.0, true);
@@ -312,6 +393,21 @@ impl Trainer {
         let want = (cfg.target_samples_per_step as f64 / per_ray) as usize;
         self.rays_per_step = want.clamp(64, cfg.max_rays_per_step.max(64));
         stats.seconds = t_start.elapsed().as_secs_f64();
-        stats
+        (stats, None)
     }
+}
+
+/// The first entry that is NaN or ±∞ among named tensors: (name, index, value).
+fn first_non_finite<'a>(tensors: impl Iterator<Item = (&'a str, &'a [f32])>) -> Option<(&'a str, usize, f32)> {
+    const CH: usize = 4096;
+    for (name, t) in tensors {
+        for (c, chunk) in t.chunks(CH).enumerate() {
+            // Branch-free over the chunk (it vectorises); searched only when it holds a bad entry.
+            if !chunk.iter().fold(true, |ok, v| ok & v.is_finite()) {
+                let i = chunk.iter().position(|v| !v.is_finite()).unwrap_or(0);
+                return Some((name, c * CH + i, chunk[i]));
+            }
+        }
+    }
+    None
 }

@@ -41,6 +41,31 @@ impl Default for AdamConfig {
 }
 
 impl AdamConfig {
+    /// Checks the ranges Adam stays finite in: `lr` finite and > 0, 0 ≤ `beta1` < 1 (at 1 the
+    /// bias correction divides by zero), 0 ≤ `beta2` < 1, `epsilon` finite and > 0, `decay_factor`
+    /// in (0, 1]. Names the first bad field (prefixed with `what`, e.g. `config.adam`) and its value.
+    pub fn validate(&self, what: &str) -> crate::error::Result<()> {
+        let bad = |field: &str, value: f32, reason: &str| {
+            Err(crate::error::PipelineError::invalid(format!("{what}.{field}"), format!("{value}: {reason}")))
+        };
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad("lr", self.lr, "must be finite and positive");
+        }
+        if !(0.0..1.0).contains(&self.beta1) {
+            return bad("beta1", self.beta1, "must be in [0, 1)");
+        }
+        if !(0.0..1.0).contains(&self.beta2) {
+            return bad("beta2", self.beta2, "must be in [0, 1)");
+        }
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return bad("epsilon", self.epsilon, "must be finite and positive");
+        }
+        if !(self.decay_factor > 0.0 && self.decay_factor <= 1.0) {
+            return bad("decay_factor", self.decay_factor, "must be in (0, 1]");
+        }
+        Ok(())
+    }
+
     /// Learning rate at (1-based) step `t` under the decay schedule.
     pub fn lr_at(&self, t: u64) -> f32 {
         if t <= self.decay_start || self.decay_interval == 0 {
@@ -150,6 +175,25 @@ mod tests {
         for (a, b) in p.iter().zip(&target) {
             assert!((a - b).abs() < 1e-2, "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn out_of_range_settings_are_refused_naming_field_and_value() {
+        assert!(AdamConfig::default().validate("adam").is_ok());
+        let err = |c: AdamConfig| c.validate("config.adam").unwrap_err().to_string();
+        let e = err(AdamConfig { beta1: 1.0, ..Default::default() });
+        assert!(e.contains("config.adam.beta1") && e.contains("1:"), "{e}");
+        assert!(err(AdamConfig { beta2: 1.0, ..Default::default() }).contains("config.adam.beta2"));
+        assert!(err(AdamConfig { beta2: -0.1, ..Default::default() }).contains("config.adam.beta2"));
+        assert!(err(AdamConfig { lr: 0.0, ..Default::default() }).contains("config.adam.lr"));
+        assert!(err(AdamConfig { lr: f32::NAN, ..Default::default() }).contains("config.adam.lr"));
+        assert!(err(AdamConfig { lr: f32::INFINITY, ..Default::default() }).contains("config.adam.lr"));
+        assert!(err(AdamConfig { epsilon: 0.0, ..Default::default() }).contains("config.adam.epsilon"));
+        assert!(err(AdamConfig { decay_factor: 0.0, ..Default::default() }).contains("config.adam.decay_factor"));
+        // What β₁ = 1 does unchecked: the bias correction 1 − β₁ᵗ is 0 and the step is NaN.
+        let mut p = vec![1.0f32];
+        AdamConfig { beta1: 1.0, ..Default::default() }.update(1, &mut p, &mut [0.5], &mut AdamState::new(1), 0.0, false);
+        assert!(p[0].is_nan());
     }
 
     #[test]

@@ -31,8 +31,32 @@ pub struct MlpConfig {
 }
 
 impl MlpConfig {
+    /// Checks the sizes an MLP can be built with: `n_in` and `n_out` ≥ 1, `hidden` ≥ 1 when there
+    /// are hidden layers; names the first bad field (prefixed with `what`, e.g. `config.density`).
+    pub fn validate(&self, what: &str) -> crate::error::Result<()> {
+        let bad = |field: &str, value: usize, reason: &str| {
+            Err(crate::error::PipelineError::invalid(format!("{what}.{field}"), format!("{value}: {reason}")))
+        };
+        if self.n_in == 0 {
+            return bad("n_in", self.n_in, "an MLP needs at least one input");
+        }
+        if self.n_out == 0 {
+            return bad("n_out", self.n_out, "an MLP needs at least one output");
+        }
+        if self.hidden_layers > 0 && self.hidden == 0 {
+            return bad("hidden", self.hidden, "hidden layers need a width of at least 1");
+        }
+        Ok(())
+    }
+
     /// The MLP with weights drawn from `seed` (layer `i` uses `seed + i`).
+    ///
+    /// Panics on sizes [`Self::validate`] refuses; the configs that build MLPs (NeRF, SDF decoder)
+    /// are validated first, so user input cannot reach the panic.
     pub fn init(&self, seed: u64) -> Mlp {
+        if let Err(e) = self.validate("mlp") {
+            panic!("MlpConfig::init on an unvalidated config: {e}");
+        }
         let mut dims = vec![self.n_in];
         dims.extend(std::iter::repeat_n(self.hidden, self.hidden_layers));
         dims.push(self.n_out);
@@ -186,6 +210,35 @@ fn chunk_rows(v: &[f32], c: usize, width: usize) -> &[f32] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn shape(n_in: usize, hidden: usize, hidden_layers: usize, n_out: usize) -> MlpConfig {
+        MlpConfig {
+            n_in,
+            hidden,
+            hidden_layers,
+            n_out,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::None,
+            bias: false,
+        }
+    }
+
+    #[test]
+    fn zero_sizes_are_refused_naming_the_field() {
+        let err = |c: MlpConfig| c.validate("config.density").unwrap_err().to_string();
+        assert!(err(shape(4, 0, 1, 3)).contains("config.density.hidden"), "{}", err(shape(4, 0, 1, 3)));
+        assert!(err(shape(0, 8, 1, 3)).contains("config.density.n_in"));
+        assert!(err(shape(4, 8, 1, 0)).contains("config.density.n_out"));
+        // No hidden layers: the width is unused, so 0 is fine (the NeRF's background layer).
+        assert!(shape(4, 0, 0, 3).validate("bg").is_ok());
+        assert_eq!(shape(4, 0, 0, 3).init(1).layers.len(), 1);
+    }
+
+    #[test]
+    #[should_panic(expected = "mlp.hidden")]
+    fn init_refuses_a_zero_width() {
+        shape(4, 0, 2, 3).init(1);
+    }
 
     #[test]
     fn a_batch_of_several_chunks_equals_its_parts() {
