@@ -231,7 +231,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     let mut done = 0u64;
     let (mut ema_loss, mut recent) = (None::<f32>, (0usize, 0.0f64));
     while done < steps && train_s < budget {
-        let s = trainer.step(&data);
+        let s = trainer.step(&data)?;
         done += 1;
         train_s += s.seconds;
         samples += s.samples as u64;

@@ -128,7 +128,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut secs, mut samples, mut sh) = (0.0f64, 0u64, [0.0f64; 4]);
     for &mark in &marks {
         while secs < mark {
-            let s = t.step(&data);
+            let s = t.step(&data)?;
             secs += s.seconds;
             samples += s.samples as u64;
             sh[0] += s.t_encoding;

@@ -231,7 +231,7 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     let t0 = std::time::Instant::now();
     let mut samples = 0;
     for _ in 0..STEPS {
-        let st = trainer.step(&data);
+        let st = trainer.step(&data).unwrap();
         samples += st.samples;
         if st.step % 50 == 0 {
             eprintln!("step {} rays {} samples {} loss {:.4} psnr {:.2}", st.step, st.rays, st.samples, st.loss, st.psnr);
@@ -320,7 +320,7 @@ fn a_learned_background_reaches_a_higher_floor() {
     let mut trainer = Trainer::new(cfg, &data, train).unwrap();
     const STEPS: u64 = 400;
     for _ in 0..STEPS {
-        trainer.step(&data);
+        trainer.step(&data).unwrap();
     }
     let truth = |v: usize| -> Vec<[f32; 3]> { data.views[v].rgba.iter().map(|p| [p[0], p[1], p[2]]).collect() };
     let after: Vec<f32> = held_out
@@ -350,7 +350,7 @@ fn training_is_deterministic_across_thread_counts_and_resumes_from_a_checkpoint(
         pool.install(|| {
             let mut t = Trainer::new(cfg.clone(), &data, vec![0, 1, 2, 3]).unwrap();
             for _ in 0..steps {
-                t.step(&data);
+                t.step(&data).unwrap();
             }
             t
         })
@@ -369,8 +369,8 @@ fn training_is_deterministic_across_thread_counts_and_resumes_from_a_checkpoint(
     assert_eq!(resumed.model, half.model);
     assert_eq!(resumed.grid.occupied, half.grid.occupied);
     for _ in 0..3 {
-        resumed.step(&data);
-        half.step(&data);
+        resumed.step(&data).unwrap();
+        half.step(&data).unwrap();
     }
     assert_eq!(resumed.model.encoding.params, a.model.encoding.params);
     assert_eq!(resumed.model.density.layers, a.model.density.layers);

@@ -212,7 +212,7 @@ fn a_finite_run_trains_through_the_checked_step() {
     let data = tiny_data([0.8, 0.3, 0.2, 1.0]);
     let mut t = Trainer::new(tiny_config(), &data, vec![0, 1]).unwrap();
     for k in 1..=3 {
-        let s = t.try_step(&data).unwrap();
+        let s = t.step(&data).unwrap();
         assert_eq!(s.step, k);
         assert!(s.loss.is_finite() && s.samples > 0, "{s:?}");
     }
@@ -225,15 +225,10 @@ fn a_non_finite_loss_stops_training_naming_the_step_and_leaves_the_model_as_it_w
     let data = tiny_data([f32::NAN, 0.5, 0.5, 1.0]);
     let mut t = Trainer::new(tiny_config(), &data, vec![0, 1]).unwrap();
     let before = t.model.clone();
-    let e = t.try_step(&data).unwrap_err().to_string();
+    let e = t.step(&data).unwrap_err().to_string();
     assert!(e.contains("training step 1") && e.contains("loss NaN") && e.contains("not applied"), "{e}");
     assert_eq!(t.model, before, "the refused step changed the model");
     t.check_finite().unwrap();
-    // The unchecked step applies the same batch and poisons the model, which `check_finite`
-    // (what a caller runs before saving) then refuses, naming the step and a tensor.
-    t.step(&data);
-    let e = t.check_finite().unwrap_err().to_string();
-    assert!(e.contains("after step 2") && e.contains("is NaN") && e.contains('`'), "{e}");
 }
 
 #[test]
@@ -244,7 +239,7 @@ fn a_non_finite_parameter_is_found_and_named() {
     let e = t.check_finite().unwrap_err().to_string();
     assert!(e.contains("after step 0") && e.contains("`color.1.w`[5] is inf"), "{e}");
     // Training on it stops too (through its gradient or the check after the update).
-    assert!(t.try_step(&data).is_err());
+    assert!(t.step(&data).is_err());
     t.model.color.layers[1].weights[5] = 0.0;
     t.adam_encoding.v[7] = f32::NAN;
     let e = t.check_finite().unwrap_err().to_string();

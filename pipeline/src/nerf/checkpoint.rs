@@ -69,6 +69,8 @@ fn tensors<'a>(t: &'a Trainer) -> Vec<(String, &'a [f32])> {
 
 /// Saves a trainer (model, optimiser state, occupancy grid, cameras) to `path`.
 pub fn save(trainer: &Trainer, path: &Path) -> Result<()> {
+    // A non-finite model is never written.
+    trainer.check_finite()?;
     let ts = tensors(trainer);
     let header = Header {
         config: trainer.model.config.clone(),

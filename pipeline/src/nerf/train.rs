@@ -1,9 +1,9 @@
 //! Training: rays drawn uniformly over the pixels of all training views, marched through the
 //! occupancy grid, rendered in front of a random or learned background colour (see
 //! [`BackgroundMode`]), an L2 loss, the exact
-//! backward pass and Adam. [`Trainer::try_step`] stops with an error naming the step on a
-//! non-finite loss, gradient or parameter; [`Trainer::check_finite`] is the test to run before a
-//! checkpoint is written.
+//! backward pass and Adam. [`Trainer::step`] stops with an error naming the step on a
+//! non-finite loss or gradient; [`Trainer::check_finite`] is the test that
+//! [`super::checkpoint::save`] runs before a checkpoint is written.
 //!
 //! Every random choice is `scenes::rng` of (seed, step, ray, dimension) and every parallel
 //! reduction runs over fixed chunks in a fixed order, so a run is reproducible for a seed at any
@@ -147,24 +147,14 @@ impl Trainer {
         Ok(())
     }
 
-    /// One training step, unchecked: a NaN loss or gradient is applied like any other and
-    /// poisons the model. Prefer [`Self::try_step`], which stops on it.
-    pub fn step(&mut self, data: &Dataset) -> StepStats {
-        self.advance(data, false).0
-    }
-
-    /// One training step that stops with an error naming the step when the batch's loss, a
-    /// gradient or, after the update, a parameter is not finite (NaN or ±∞). On a non-finite
-    /// loss or gradient the update is not applied, so the parameters stay those before the step
-    /// (the step counter and the occupancy grid have moved on); a non-finite parameter after the
-    /// update is left in place, and [`Self::check_finite`] keeps refusing it.
-    pub fn try_step(&mut self, data: &Dataset) -> Result<StepStats> {
-        let (stats, refused) = self.advance(data, true);
-        if let Some(e) = refused {
-            return Err(e);
-        }
-        self.check_finite()?;
-        Ok(stats)
+    /// One training step. Stops with an error naming the step when the batch's loss or a
+    /// gradient is not finite (NaN or ±∞); that update is not applied, so the parameters stay
+    /// those before the step (the step counter and the occupancy grid have moved on). Finite
+    /// gradients keep finite parameters; [`Self::check_finite`] is the full test before a
+    /// checkpoint is written.
+    pub fn step(&mut self, data: &Dataset) -> Result<StepStats> {
+        let (stats, refused) = self.advance(data);
+        refused.map_or(Ok(stats), Err)
     }
 
     /// Whether every parameter, Adam moment and grid density is finite; else an error naming the
@@ -199,9 +189,9 @@ impl Trainer {
         }
     }
 
-    /// One training step; with `guard`, a non-finite loss or gradient is not applied and comes
-    /// back as the error beside the stats.
-    fn advance(&mut self, data: &Dataset, guard: bool) -> (StepStats, Option<PipelineError>) {
+    /// One training step; a non-finite loss or gradient is not applied and comes back as the
+    /// error beside the stats.
+    fn advance(&mut self, data: &Dataset) -> (StepStats, Option<PipelineError>) {
         let t_start = Instant::now();
         self.step += 1;
         let step = self.step;
@@ -333,7 +323,7 @@ impl Trainer {
         stats.distortion = (dist / n_rays as f64) as f32;
         stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
         stats.t_composite = t.elapsed().as_secs_f64();
-        if guard && !(stats.loss.is_finite() && stats.distortion.is_finite()) {
+        if !(stats.loss.is_finite() && stats.distortion.is_finite()) {
             stats.seconds = t_start.elapsed().as_secs_f64();
             let e = PipelineError::invalid(
                 format!("training step {step}"),
@@ -354,7 +344,7 @@ impl Trainer {
             self.model.backward(cache, &buf.dsigma, &buf.drgb, &mut grads);
         }
         self.model.background_backward(bg_cache, &dbg, &mut grads.background);
-        if guard {
+        {
             let mut named: Vec<(String, &[f32])> = vec![("encoding".into(), &grads.encoding)];
             for (part, layers) in [("density", &grads.density), ("color", &grads.color), ("background", &grads.background)] {
                 named.extend(layers.iter().enumerate().map(|(i, g)| (format!("{part}.{i}.w"), g.weights.as_slice())));
