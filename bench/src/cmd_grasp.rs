@@ -140,6 +140,20 @@ fn read_segments(dir: &Path) -> anyhow::Result<Vec<(u32, PointCloud)>> {
     Ok(out)
 }
 
+/// The desk plane (`normal`, `offset`) of a segmentation folder's `segmentation.json`, if it
+/// has one.
+fn read_support(dir: &Path) -> anyhow::Result<Option<(Vec3, f32)>> {
+    let path = dir.join("segmentation.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let Some(plane) = json.get("plane").filter(|p| !p.is_null()) else { return Ok(None) };
+    let normal: [f32; 3] = serde_json::from_value(plane["normal"].clone())
+        .with_context(|| format!("{}: plane.normal is not three numbers", path.display()))?;
+    let offset: f32 = serde_json::from_value(plane["offset"].clone())
+        .with_context(|| format!("{}: plane.offset is not a number", path.display()))?;
+    Ok(Some((Vec3::from_array(normal), offset)))
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut config: GraspConfig = match &args.config {
@@ -180,7 +194,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let read_s = t_read.elapsed().as_secs_f64();
     let refs: Vec<(u32, &PointCloud)> = objects.iter().map(|(id, c)| (*id, c)).collect();
-    let scene = GraspScene::new(&refs, &background)?;
+    let mut scene = GraspScene::new(&refs, &background)?;
+    // The desk plane the gripper must stay above: the segmentation's fit, or in --sample mode
+    // the plane the sampled desk lies in (z = 0).
+    let support = match (&args.sample, &args.segments) {
+        (Some(_), _) => Some((Vec3::Z, 0.0)),
+        (None, Some(dir)) => read_support(dir)?,
+        (None, None) => None,
+    };
+    if let Some((n, d)) = support {
+        scene = scene.with_support(n, d)?;
+    }
     let t0 = Instant::now();
     let prediction = predict(&scene, &config)?;
     let predict_s = t0.elapsed().as_secs_f64();
@@ -201,7 +225,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let t = grasp_eval::table_stats(&scores);
         let r = &o.rejected;
         println!(
-            "object {:>3}: {:>5} pts {:>3} seeds {:>7} cand, rejected wide {} coll {} empty {} contact {} fc {}; feasible {}, kept {:>3}; max {} top5 {} top10 {} var5 {} var10 {}{}",
+            "object {:>3}: {:>5} pts {:>3} seeds {:>7} cand, rejected wide {} coll {} empty {} contact {} fc {}, approach {}; feasible {}, kept {:>3}; max {} top5 {} top10 {} var5 {} var10 {}{}",
             o.object_id,
             o.points,
             o.seeds,
@@ -211,6 +235,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.empty,
             r.no_contact,
             r.no_force_closure,
+            r.approach_collision,
             o.feasible,
             o.kept,
             fmt(t.max),

@@ -70,9 +70,13 @@ struct RunArgs {
     /// Output outcomes JSON.
     #[arg(long)]
     out: PathBuf,
-    /// Also write the key frames of every trial (full qpos every 20 ms) to this JSON file.
+    /// Also write the state of every trial (qpos, qvel, ctrl, mocap pose) to this JSON file.
     #[arg(long)]
     trajectory: Option<PathBuf>,
+    /// Simulation steps (2 ms) between recorded states; 1 records every step, which replays
+    /// bit for bit.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    trajectory_every: u64,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -135,10 +139,13 @@ struct OutcomesFile<'a> {
 
 fn counts(results: &[TrialResult]) -> BTreeMap<String, usize> {
     let mut c = BTreeMap::new();
-    for o in [Outcome::Success, Outcome::Unreachable, Outcome::Collision, Outcome::Empty, Outcome::Slipped] {
+    for o in
+        [Outcome::Success, Outcome::Unreachable, Outcome::TransitCollision, Outcome::Collision, Outcome::Empty, Outcome::Slipped]
+    {
         let name = serde_json::to_value(o).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
         c.insert(name, results.iter().filter(|r| r.outcome == o).count());
     }
+    c.insert("unstable".into(), results.iter().filter(|r| r.unstable).count());
     c
 }
 
@@ -186,7 +193,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let twin = Twin::new(&scene, &opts)?;
             twin.check_grasps(&grasps)?;
             let t = Instant::now();
-            let results = pool(a.threads)?.install(|| twin.run_all(&grasps, a.trajectory.is_some()))?;
+            let results = pool(a.threads)?
+                .install(|| twin.run_all(&grasps, if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 }))?;
             let secs = t.elapsed().as_secs_f64();
             let (trials, trajs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
             if let Some(p) = &a.trajectory {
@@ -216,7 +224,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let twin = Twin::new(&scene, &opts)?;
             let build = t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let results = pool(Some(a.threads))?.install(|| twin.run_all(&grasps, false))?;
+            let results = pool(Some(a.threads))?.install(|| twin.run_all(&grasps, 0))?;
             let secs = t.elapsed().as_secs_f64();
             let trials: Vec<TrialResult> = results.into_iter().map(|(r, _)| r).collect();
             let simulated = trials.iter().filter(|r| r.steps > 0).count();

@@ -46,9 +46,6 @@ const TOP_DOWN_SPP: u32 = 16;
 /// Margin of the truth cloud's desk patch around the objects, m.
 const TRUTH_DESK_MARGIN_M: f32 = 0.08;
 
-/// A target that ends farther than this above or below its start (m) was thrown by a contact
-/// instability of the simulation, not lifted or dropped: flagged as `unstable`.
-const UNSTABLE_LIFT_M: f64 = 0.5;
 /// Mixed into the scene seed for the `truth` method's surface sample.
 const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
 
@@ -190,9 +187,14 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
     let scene_json = job.dir.join("scene/scene.json");
     let scene = ResolvedScene::load(&scene_json)?;
     let sj = path_arg(&scene_json)?;
-    let render_key = job.stage("render", &scene_key, |dir| {
+    // The panoramic views feed the image methods (NeRF, COLMAP); without them only the top-down
+    // ground truth (depth and masks for the report) is rendered.
+    let views = config.methods.iter().any(|m| matches!(m, Method::Nerf | Method::NerfPrior | Method::Colmap));
+    let render_key = job.stage("render", &format!("{scene_key}|panoramic={views}"), |dir| {
         let d = path_arg(dir)?;
-        crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "panoramic"]))?;
+        if views {
+            crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "panoramic"]))?;
+        }
         if scene.rig("top_down").is_some() {
             let spp = TOP_DOWN_SPP.to_string();
             crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "top_down", "--spp", &spp]))?;
@@ -613,8 +615,8 @@ fn completed_objects(dir: &Path) -> anyhow::Result<HashMap<u64, PathBuf>> {
 /// The `k` grasps of each object the twin executes (objects in id order): those whose approach
 /// has a world z component of at most `approach_max_z` and, with an arm, that the arm's own
 /// kinematics reach (an IK plan for approach, grasp and lift; the robot knows this without the
-/// truth), by predicted score; ties (the scores saturate at 1) go to the steeper approach from
-/// above.
+/// truth), in the grasp file's order, which is the grasp stage's rank within each object (its
+/// scores saturate, so they are not re-sorted).
 fn executable_top_k(
     mut grasps: Vec<twin::Grasp>,
     k: usize,
@@ -622,9 +624,7 @@ fn executable_top_k(
     arm: Option<&twin::ArmKinematics>,
 ) -> Vec<twin::Grasp> {
     grasps.retain(|g| g.rotation.x_axis.z <= approach_max_z && arm.is_none_or(|a| a.reaches(g)));
-    grasps.sort_by(|a, b| {
-        a.object_id.cmp(&b.object_id).then(b.score.total_cmp(&a.score)).then(a.rotation.x_axis.z.total_cmp(&b.rotation.x_axis.z))
-    });
+    grasps.sort_by_key(|g| g.object_id);
     let mut out: Vec<twin::Grasp> = Vec::new();
     for g in grasps {
         if out.iter().filter(|x| x.object_id == g.object_id).count() < k {
@@ -705,6 +705,7 @@ fn match_segments(
         "format_version": 1,
         "note": "segments of the method renamed to the instance ids of the true objects they match (bench `match` stage); unmatched segments are left out",
         "source": seg_dir.display().to_string(),
+        "plane": seg["plane"],
         "segments": listed,
     });
     scenes::mesh::write_atomic(&out.join("segmentation.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
@@ -761,13 +762,14 @@ fn evaluate_method(
             match t.outcome {
                 twin::Outcome::Success => execution.success += 1,
                 twin::Outcome::Unreachable => execution.unreachable += 1,
+                twin::Outcome::TransitCollision => execution.transit_collision += 1,
                 twin::Outcome::Collision => execution.collision += 1,
                 twin::Outcome::Empty => execution.empty += 1,
                 twin::Outcome::Slipped => execution.slipped += 1,
             }
         }
         execution.no_grasp = top_k.saturating_sub(trials.len());
-        execution.unstable = trials.iter().filter(|t| t.lift_height.abs() > UNSTABLE_LIFT_M).count();
+        execution.unstable = trials.iter().filter(|t| t.unstable).count();
         objects.push(ObjectResult {
             object_id: o.id,
             kind: o.shape.kind().to_string(),
@@ -811,7 +813,7 @@ mod tests {
     }
 
     #[test]
-    fn the_executed_grasps_are_the_best_reachable_ones_of_each_object() {
+    fn the_executed_grasps_are_the_first_reachable_ones_of_each_object_in_rank_order() {
         let (down, o) = (-DVec3::Z, DVec3::new(0.0, 0.0, 0.05));
         let g = vec![
             grasp(2, 0.1, down, o),
@@ -822,12 +824,12 @@ mod tests {
         ];
         let k = executable_top_k(g, 2, 0.0, None);
         let got: Vec<(i64, f64)> = k.iter().map(|g| (g.object_id, g.score)).collect();
-        assert_eq!(got, vec![(1, 0.7), (1, 0.5), (2, 0.9), (2, 0.4)]);
-        // From below is never executed; of equal scores the steeper approach goes first.
+        assert_eq!(got, vec![(1, 0.5), (1, 0.7), (2, 0.1), (2, 0.9)]);
+        // From below is never executed.
         let side = DVec3::new(1.0, 0.0, -0.2);
         let k = executable_top_k(vec![grasp(1, 1.0, DVec3::Z, o), grasp(1, 1.0, side, o), grasp(1, 1.0, down, o)], 3, 0.0, None);
         assert_eq!(k.len(), 2);
-        assert!(k[0].rotation.x_axis.z < -0.99);
+        assert!(k[1].rotation.x_axis.z < -0.99);
         // The arm (base at x = -0.3 m, 0.5 m reach) cannot reach 1.5 m away, but reaches 0.3 m in front of it.
         let arm = twin::ArmKinematics::new(&twin::ArmPlacement::default());
         let far = grasp(1, 1.0, down, DVec3::new(1.2, 0.0, 0.05));

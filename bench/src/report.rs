@@ -115,7 +115,7 @@ fn blocks(r: &Results) -> Vec<Block> {
     });
 
     b.push(Block::Heading(2, "Table II: grasp execution in the twin".into()));
-    b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`; `unstable` counts the attempts (within the outcome columns) whose target the simulation threw more than 0.5 m, a contact instability whose outcome is not to be trusted. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
+    b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`; `transit collision` counts the attempts for which the twin's planner found no collision-free way from home to the pre-grasp (or the robot hit something on the way), `collision` those that hit something on the approach; `unstable` counts the attempts (within the outcome columns) in which some object moved faster than 2 m/s, a failure of the simulation whose outcome is not to be trusted. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
     let mut rows = Vec::new();
     for &m in &r.config.methods {
         for k in rows_of(r, m) {
@@ -131,6 +131,7 @@ fn blocks(r: &Results) -> Vec<Block> {
                 e.attempts.to_string(),
                 pct(k.success_rate),
                 e.unreachable.to_string(),
+                e.transit_collision.to_string(),
                 e.collision.to_string(),
                 e.empty.to_string(),
                 e.slipped.to_string(),
@@ -147,6 +148,7 @@ fn blocks(r: &Results) -> Vec<Block> {
             "attempts",
             "success",
             "unreachable",
+            "transit collision",
             "collision",
             "empty",
             "slipped",

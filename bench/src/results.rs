@@ -198,7 +198,10 @@ pub struct Execution {
     pub success: usize,
     /// No inverse-kinematics solution within the arm's limits.
     pub unreachable: usize,
-    /// The robot hit the desk or an object before closing.
+    /// No collision-free transit to the pre-grasp, or a collision on the way there.
+    #[serde(default)]
+    pub transit_collision: usize,
+    /// The robot hit the desk or an object on the approach, before closing.
     pub collision: usize,
     /// Closed on nothing.
     pub empty: usize,
@@ -206,9 +209,9 @@ pub struct Execution {
     pub slipped: usize,
     /// Attempts without a predicted grasp.
     pub no_grasp: usize,
-    /// Of the simulated attempts, those whose target ended more than 0.5 m above or below its
-    /// start: a contact instability of the simulation (counted in their outcome above, but not
-    /// to be trusted).
+    /// Of the simulated attempts, those in which some object moved faster than the twin's
+    /// `UNSTABLE_SPEED` (2 m/s): a failure of the simulation (counted in their outcome above,
+    /// but not to be trusted).
     pub unstable: usize,
 }
 
@@ -217,6 +220,7 @@ impl Execution {
         self.attempts += o.attempts;
         self.success += o.success;
         self.unreachable += o.unreachable;
+        self.transit_collision += o.transit_collision;
         self.collision += o.collision;
         self.empty += o.empty;
         self.slipped += o.slipped;

@@ -6,7 +6,9 @@ use pipeline::PointCloud;
 use pipeline::grasp::{self, GraspConfig, GraspScene, Rejection, evaluate_candidate, rotation_from_approach};
 use scenes::glassware::{CylindricalCup, Glassware};
 
-const R: f32 = 0.033;
+/// Radius of the test cup, m: 60 mm across, so a grasp across it (70 mm with the 10 mm width
+/// margin) opens to 80 mm on the approach, within the 2F-85's 85 mm stroke.
+const R: f32 = 0.030;
 const H: f32 = 0.1;
 
 fn cup_mesh() -> scenes::TriMesh {
@@ -43,7 +45,8 @@ fn cup_gets_antipodal_grasps_across_the_diameter() {
     let scene = GraspScene::new(&[(1, &cup)], &desk(0.15, R)).unwrap();
     let pred = grasp::predict(&scene, &fast_config()).unwrap();
     assert!(pred.reason.is_none(), "{:?}", pred.reason);
-    let best = &pred.grasps[0];
+    // The file is in rank order; the best score is among the first.
+    let best = pred.grasps.iter().max_by(|a, b| a.score.total_cmp(&b.score)).unwrap();
     assert!(best.score >= 0.9, "best score {}", best.score);
     let good: Vec<_> = pred.grasps.iter().filter(|g| g.score >= 0.9).collect();
     assert!(good.len() >= 3, "{} grasps with score ≥ 0.9", good.len());
@@ -56,7 +59,9 @@ fn cup_gets_antipodal_grasps_across_the_diameter() {
         let cone = g.mu_min.atan() + 0.1f32.to_radians();
         for n in g.contact_normals {
             assert!(n.dot(line).abs() >= cone.cos(), "normal {n} vs line {line}, μ_min {}", g.mu_min);
-            assert!(n.dot(g.closing()).abs() >= 15f32.to_radians().cos(), "normal {n} vs closing {}", g.closing());
+            // The contact line itself tilts off the closing axis within the 22 mm pad height
+            // (up to atan(11 mm / 30 mm) ≈ 20° at this width), so the normal stays within 32°.
+            assert!(n.dot(g.closing()).abs() >= 32f32.to_radians().cos(), "normal {n} vs closing {}", g.closing());
         }
         assert!(g.width <= 0.085 + 1e-6);
     }
@@ -85,7 +90,7 @@ fn cup_gets_antipodal_grasps_across_the_diameter() {
 }
 
 /// A horizontal grasp from −x through the cup's axis at height `z`: closing along y, fingertips
-/// 7 mm past the axis.
+/// 10 mm past the axis.
 fn side_grasp(scene: &GraspScene, z: f32, cfg: &GraspConfig) -> Result<grasp::Grasp, Rejection> {
     evaluate_candidate(scene, 1, Vec3::new(-R, 0.0, z), rotation_from_approach(Vec3::X, 0.0), 0.04, cfg)
 }
@@ -186,4 +191,35 @@ fn prediction_does_not_depend_on_thread_count() {
         rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| grasp::predict(&scene, &cfg).unwrap())
     };
     assert_eq!(run(1), run(3));
+}
+
+#[test]
+fn the_executed_gripper_must_pass_its_whole_approach() {
+    let cfg = fast_config();
+    let cup = sampled(&cup_mesh(), 3000, 3);
+    let table = desk(0.15, R);
+    // A 2 cm cube 17 cm behind the grasp point, on the approach line at z = 5 cm: clear of the
+    // fingers and the palm at the grasp pose, but in the path of the 2F-85's Ø 75 mm base on
+    // its 10 cm approach.
+    let cube = sampled(&scenes::scene::box_mesh(Vec3::new(-0.2, 0.0, 0.04), Vec3::splat(0.01)), 600, 5);
+    let scene = GraspScene::new(&[(1, &cup), (2, &cube)], &table).unwrap();
+    assert_eq!(side_grasp(&scene, 0.05, &cfg), Err(Rejection::ApproachCollision));
+    let clear = GraspScene::new(&[(1, &cup)], &table).unwrap();
+    let ok = side_grasp(&clear, 0.05, &cfg).expect("nothing on the approach");
+    assert!(grasp::executable(&clear, &ok, &cfg));
+    // Low on the cup (z = 3 cm) the base (radius 37.5 mm + 3 mm clearance) would scrape the
+    // desk: rejected by the desk plane even where the cloud has no desk points.
+    let bare = GraspScene::new(&[(1, &cup)], &PointCloud::default()).unwrap();
+    assert!(side_grasp(&bare, 0.03, &cfg).is_ok());
+    let on_desk = bare.with_support(Vec3::Z, 0.0).unwrap();
+    assert_eq!(side_grasp(&on_desk, 0.03, &cfg), Err(Rejection::ApproachCollision));
+    assert!(side_grasp(&on_desk, 0.05, &cfg).is_ok());
+    // Every predicted grasp is executable, and the wide preshape is never beyond the stroke.
+    let pred = grasp::predict(&scene, &cfg).unwrap();
+    assert!(!pred.grasps.is_empty());
+    for g in &pred.grasps {
+        assert!(grasp::executable(&scene, g, &cfg));
+        assert!(g.width as f64 + grasp::robotiq::PRESHAPE_MARGIN <= grasp::robotiq::STROKE + 1e-9);
+    }
+    assert!(pred.objects[0].rejected.approach_collision > 0, "{:?}", pred.objects[0].rejected);
 }

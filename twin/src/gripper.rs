@@ -17,20 +17,20 @@
 //! approach while closing is not modelled.
 //!
 //! # Sources of the figures
-//! - Stroke 85 mm, grip force 20–235 N, closing speed 20–150 mm/s, mass 0.925 kg: Robotiq
-//!   2F-85/2F-140 instruction manual, §6 specifications.
-//! - Flange-to-fingertip length ≈ 0.163 m with the fingers open and the base Ø 75 mm: the
-//!   manual's dimension drawing (rounded).
-//! - Pads 22 mm wide (across the fingers) × 37.5 mm long (along the approach), 8 mm thick with
-//!   the finger behind them: the published pad dimensions (the same figures the pipeline's
-//!   gripper model uses).
+//! - The geometry (stroke, fingertip distance, base, palm, finger links, pads) and the approach
+//!   protocol (pre-grasp offset, preshape) are [`pipeline::grasp::robotiq`]'s, re-exported here:
+//!   the grasp stage checks the gripper that this model executes.
+//! - Grip force 20–235 N, closing speed 20–150 mm/s, mass 0.925 kg: Robotiq 2F-85/2F-140
+//!   instruction manual, §6 specifications.
 //! - Pad friction 0.8: dry rubber on glass, typical tables give 0.6–1.0 (Engineering ToolBox,
 //!   "Friction and friction coefficients"); the lower middle is taken so that grasps are not
 //!   flattered.
 use glam::{DMat3, DMat4, DVec3};
+pub use pipeline::grasp::robotiq::{
+    APPROACH_DISTANCE, BASE_LENGTH, BASE_RADIUS, FINGER_THICKNESS, PAD_LENGTH, PAD_THICKNESS, PAD_WIDTH, PALM_HALF, PALM_X,
+    PRESHAPE_MARGIN, STROKE, TIP_X, preshape_opening,
+};
 
-/// Full stroke: opening between the pads when fully open, m.
-pub const STROKE: f64 = 0.085;
 /// Travel of each finger from open to closed, m.
 pub const FINGER_TRAVEL: f64 = 0.5 * STROKE;
 /// Grip force limit, N, per pad (published range 20–235 N; a low setting, as for glass).
@@ -41,24 +41,6 @@ pub const CLOSING_SPEED: f64 = 0.15;
 pub const MASS: f64 = 0.925;
 /// Mass of one finger (linkage and pad), kg (estimate; the rest is the base).
 pub const FINGER_MASS: f64 = 0.08;
-/// Distance from the mounting face to the fingertips along the approach, m.
-pub const TIP_X: f64 = 0.163;
-/// Pad length along the approach, m.
-pub const PAD_LENGTH: f64 = 0.0375;
-/// Pad extent across the fingers (gripper z), m.
-pub const PAD_WIDTH: f64 = 0.022;
-/// Pad (rubber) thickness along the closing axis, m.
-pub const PAD_THICKNESS: f64 = 0.004;
-/// Finger (link behind the pad) thickness along the closing axis, m.
-pub const FINGER_THICKNESS: f64 = 0.008;
-/// Base (housing + coupling) radius, m, and its length along the approach.
-pub const BASE_RADIUS: f64 = 0.0375;
-/// Length of the cylindrical base along the approach, m.
-pub const BASE_LENGTH: f64 = 0.075;
-/// Where the finger links start along the approach (the palm), m.
-pub const PALM_X: f64 = 0.105;
-/// Half extents of the knuckle housing between the base and the fingers, m.
-pub const PALM_HALF: [f64; 3] = [0.015, 0.03, 0.02];
 /// Friction of the pads: sliding, torsional, rolling.
 pub const PAD_FRICTION: [f64; 3] = [0.8, 0.005, 0.0001];
 

@@ -15,7 +15,7 @@
 //! let scene = scenes::SceneSpec::load("tiny")?.resolve()?;
 //! let twin = twin::Twin::new(&scene, &twin::ModelOptions::default())?;
 //! let grasps = twin::grasp::read_grasps(std::path::Path::new("grasps.npy"))?;
-//! for (result, _) in twin.run_all(&grasps, false)? {
+//! for (result, _) in twin.run_all(&grasps, 0)? {
 //!     println!("grasp {}: {:?}", result.grasp_index, result.outcome);
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())

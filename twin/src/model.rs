@@ -7,6 +7,24 @@
 //!   actuators' damping is unconditionally stable), `cone` elliptic and `impratio` 10: MuJoCo's
 //!   documentation recommends elliptic cones with a raised impratio for grasping, which makes
 //!   friction stiffer than the normal direction and stops slow creep out of a grasp.
+//! - `solver` Newton with MuJoCo's default `iterations` 100 and `ls_iterations` 50. With
+//!   `ls_iterations` 10 the line search stopped while the gradient was still large at the steps
+//!   where a squeezed glass changes contacts, and the leftover constraint forces threw objects
+//!   (lifts of kilometres); with 50 none is thrown (README § Twin gives the measurement).
+//!   `noslip_iterations` 3 (with `impratio` 1 or 10) was tried on top and not taken: on the
+//!   default scene's 54 truth grasps it changed 38 successes to 39 at 8× the simulation time.
+//! - The simulated model's geoms have no contact margin. The transit planner checks its paths
+//!   on a second compilation of the same model whose robot geoms have a margin
+//!   ([`ModelOptions::robot_margin`]), so that MuJoCo reports every robot contact within that
+//!   clearance (a margin also makes contacts act at that distance, which is why the simulated
+//!   model has none).
+//!
+//! # Initial state
+//! `qpos0` is the home pose: each arm body is written at its joint's home angle with the joint's
+//! `ref` at that angle, so the kinematics are the DH chain's and the model opens resting in
+//! MuJoCo's viewer (which starts at `qpos0`, not at the `home` keyframe). The arm's actuators are
+//! position servos on the offset from home (`ctrl` = joint target − home, rad; MuJoCo's
+//! `general` actuator with an affine bias kp·home − kp·q − kv·q̇), so `ctrl` = 0 holds home.
 //! - Contacts use `solref` (4 ms, critically damped) = 2 × timestep, the stiffest stable choice,
 //!   and `solimp` (0.95, 0.99, 1 mm): a squeezed glass penetrates a pad by a fraction of a mm.
 //! - Collision filtering: robot geoms have `contype` 2, `conaffinity` 0 (they never collide with
@@ -76,6 +94,9 @@ pub struct ModelOptions {
     pub placement: ArmPlacement,
     /// Add the objects' render meshes as visual-only geoms (for the viewer; slower to load).
     pub visual_meshes: bool,
+    /// Contact margin of the robot's geoms, m: 0 for simulation; the transit planner's
+    /// collision checks use a model with its clearance here.
+    pub robot_margin: f64,
 }
 
 impl Default for ModelOptions {
@@ -85,6 +106,7 @@ impl Default for ModelOptions {
             decomposition: Decomposition::Exact,
             placement: ArmPlacement::default(),
             visual_meshes: false,
+            robot_margin: 0.0,
         }
     }
 }
@@ -252,8 +274,10 @@ fn write_arm(x: &mut String, placement: &ArmPlacement) {
     let _ = writeln!(x, "      <geom name=\"base_casing\" type=\"cylinder\" size=\"0.064 0.04\" pos=\"0 0 0.04\"/>");
     let mut indent = String::from("      ");
     for i in 0..6 {
+        // The body at its joint's home angle, the joint's ref there (see the module docs).
         let offset = if i == 0 { DMat4::IDENTITY } else { ur3e::dh_fixed(i - 1) };
-        let _ = writeln!(x, "{indent}<body name=\"link_{}\" {} gravcomp=\"1\">", i + 1, pose_attrs(&offset));
+        let at_home = offset * DMat4::from_rotation_z(ur3e::HOME[i]);
+        let _ = writeln!(x, "{indent}<body name=\"link_{}\" {} gravcomp=\"1\">", i + 1, pose_attrs(&at_home));
         let fixed = ur3e::dh_fixed(i);
         let end = fixed.w_axis.truncate();
         // Centre of mass given in DH frame i (= this body's frame followed by the fixed part).
@@ -264,8 +288,9 @@ fn write_arm(x: &mut String, placement: &ArmPlacement) {
         let [lo, hi] = ur3e::JOINT_LIMITS[i];
         let _ = writeln!(
             x,
-            "{indent}  <joint name=\"{}\" axis=\"0 0 1\" range=\"{} {}\" armature=\"{}\" damping=\"0.5\" actuatorgravcomp=\"true\"/>",
+            "{indent}  <joint name=\"{}\" axis=\"0 0 1\" ref=\"{}\" range=\"{} {}\" armature=\"{}\" damping=\"0.5\" actuatorgravcomp=\"true\"/>",
             names::ARM_JOINTS[i],
+            f(ur3e::HOME[i]),
             f(lo),
             f(hi),
             f(ARMATURE[i])
@@ -420,15 +445,19 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let mut actuators = String::new();
     if opts.mode == Mode::Arm {
         for i in 0..6 {
+            // force = kp·ctrl + kp·home − kp·q − kv·q̇: a position servo on the offset from home.
+            // A positive third bias parameter of a servo (gain = −bias₁) is MuJoCo's dampratio.
             let [lo, hi] = ur3e::JOINT_LIMITS[i];
+            let home = ur3e::HOME[i];
             let _ = writeln!(
                 actuators,
-                "    <position name=\"{n}\" joint=\"{n}\" kp=\"{}\" dampratio=\"1\" ctrlrange=\"{} {}\" forcerange=\"{} {}\"/>",
-                f(KP[i]),
-                f(lo),
-                f(hi),
+                "    <general name=\"{n}\" joint=\"{n}\" gainprm=\"{kp}\" biastype=\"affine\" biasprm=\"{} -{kp} 1\" ctrlrange=\"{} {}\" forcerange=\"{} {}\"/>",
+                f(KP[i] * home),
+                f(lo - home),
+                f(hi - home),
                 f(-ur3e::TORQUE_LIMITS[i]),
                 f(ur3e::TORQUE_LIMITS[i]),
+                kp = f(KP[i]),
                 n = names::ARM_JOINTS[i]
             );
         }
@@ -471,18 +500,25 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
         x,
         "     the fixed tendon closure = q_left + q_right. Objects: glass 2500 kg/m³, boxes 170, cans 900, over their analytic volume. -->"
     );
+    if opts.mode == Mode::Arm {
+        let _ = writeln!(
+            x,
+            "<!-- qpos0 is the home pose; the arm's actuators take ctrl = joint target − home (rad), so ctrl 0 holds home. -->"
+        );
+    }
     let _ = writeln!(x, "<mujoco model=\"glassgrasp_{}\">", scene.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"));
     let _ = writeln!(x, "  <compiler angle=\"radian\" autolimits=\"true\"/>");
     let _ = writeln!(
         x,
-        "  <option timestep=\"0.002\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"30\" ls_iterations=\"10\"/>"
+        "  <option timestep=\"0.002\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"100\" ls_iterations=\"50\"/>"
     );
     let _ = writeln!(x, "  <default>");
     let _ = writeln!(x, "    <geom solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/>");
     let _ = writeln!(x, "    <default class=\"robot\">");
     let _ = writeln!(
         x,
-        "      <geom contype=\"2\" conaffinity=\"0\" group=\"1\" rgba=\"0.35 0.45 0.6 1\" friction=\"0.5 0.005 0.0001\"/>"
+        "      <geom contype=\"2\" conaffinity=\"0\" group=\"1\" rgba=\"0.35 0.45 0.6 1\" friction=\"0.5 0.005 0.0001\"{}/>",
+        if opts.robot_margin > 0.0 { format!(" margin=\"{}\"", f(opts.robot_margin)) } else { String::new() }
     );
     let _ = writeln!(x, "      <default class=\"pad\">");
     let _ = writeln!(
@@ -542,7 +578,7 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     x.push_str(&actuators);
     let _ = writeln!(x, "  </actuator>");
     if opts.mode == Mode::Arm {
-        // Home keyframe: objects where the scene puts them (their qpos0), arm at HOME, gripper open.
+        // Home keyframe (= qpos0): objects where the scene puts them, arm at HOME, gripper open.
         let mut qpos = Vec::new();
         for o in &scene.objects {
             let t = o.world_from_object.translation.as_dvec3();
@@ -551,8 +587,7 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
         }
         qpos.extend(ur3e::HOME);
         qpos.extend([0.0, 0.0]);
-        let mut ctrl: Vec<f64> = ur3e::HOME.to_vec();
-        ctrl.push(0.0);
+        let ctrl = vec![0.0; 7];
         let join = |v: &[f64]| v.iter().map(|a| f(*a)).collect::<Vec<_>>().join(" ");
         let _ = writeln!(x, "  <keyframe>");
         let _ = writeln!(x, "    <key name=\"home\" qpos=\"{}\" ctrl=\"{}\"/>", join(&qpos), join(&ctrl));

@@ -1,29 +1,48 @@
-//! Executing grasps in MuJoCo: planning (IK, approach and lift paths), the trial sequence, the
-//! outcome and its measured quantities, and parallel trials.
+//! Executing grasps in MuJoCo: planning (IK, a collision-checked transit, approach and lift
+//! paths), the trial sequence, the outcome and its measured quantities, and parallel trials.
 //!
 //! # Sequence
-//! Arm mode: home → pre-grasp (joint-space, smooth, timed by the joints' speed limits) →
-//! approach (Cartesian straight line of [`APPROACH_DISTANCE`] along the approach axis) → close
-//! (the gripper opened to the grasp width + [`PRESHAPE_MARGIN`] beforehand, closing at the 2F-85's
-//! maximum speed until the pads stop on the object) → lift ([`LIFT_HEIGHT`] straight up) → hold
-//! ([`HOLD_TIME`]). Floating mode: the same from the pre-grasp on, the gripper carried by a mocap
-//! body.
+//! Arm mode: home → pre-grasp (a transit planned in joint space and checked for collisions of
+//! the arm and the gripper, see below) → approach (Cartesian straight line of
+//! [`APPROACH_DISTANCE`] along the approach axis in [`APPROACH_TIME`]) → settle
+//! ([`PRE_CLOSE_SETTLE`]) → close (the gripper opened to the grasp width + [`PRESHAPE_MARGIN`]
+//! beforehand, closing at the 2F-85's maximum speed until the pads stop on the object) → lift
+//! ([`LIFT_HEIGHT`] straight up in [`LIFT_TIME`]) → hold ([`HOLD_TIME`]). Floating mode: the same
+//! from the pre-grasp on, the gripper carried by a mocap body.
+//!
+//! # Transit planning
+//! Among the IK solutions of the grasp pose (nearest home first) whose approach and lift paths
+//! are continuous, the planner takes the first whose arm links keep [`TRANSIT_CLEARANCE`] from
+//! the desk and objects along the approach (the gripper on the approach is the grasp stage's to
+//! check, against its cloud) and whose transit keeps that clearance between the whole robot
+//! (arm and gripper, opened to the preshape) and the desk and objects, at every check (joint
+//! steps of at most [`TRANSIT_CHECK_STEP`]). Two transits are tried per solution: the straight joint-space move
+//! from home, and one through a hover pose above the pre-grasp (the gripper's lowest point
+//! [`HOVER_CLEARANCE`] above the tallest object), from which the gripper descends straight down.
 //!
 //! # Outcomes
 //! - `unreachable`: no IK solution within the joint limits for the grasp, or along its approach
 //!   or lift path (arm mode only).
-//! - `collision`: before the fingers close, the robot presses the desk or any object with more
-//!   than [`COLLISION_FORCE`], or some object has moved by more than [`PUSH_DISTANCE`].
+//! - `transit_collision`: no collision-free transit to the pre-grasp (and approach of the arm
+//!   links) exists (arm mode), the robot touched something on the way there, or (floating mode)
+//!   the gripper at the pre-grasp pose already intersects the desk or an object.
+//! - `collision`: on the approach or while settling, the robot presses the desk or any object
+//!   with more than [`COLLISION_FORCE`], or some object has moved by more than [`PUSH_DISTANCE`].
 //! - `empty`: after closing, the two pads do not both touch the target.
 //! - `slipped`: the target was held after closing but is not held (both pads touching, raised
 //!   by at least half the lift) at the end of the hold.
 //! - `success`: otherwise.
+//!
+//! Independently of the outcome, a trial in which any object moves faster than
+//! [`UNSTABLE_SPEED`] is flagged `unstable`: no real grasp does that, so it is a failure of the
+//! simulation, and the benchmark counts it.
 //!
 //! Each trial resets its `MjData` completely, so a trial's result does not depend on which
 //! thread ran it or what ran before: trials are deterministic.
 use crate::error::{Result, TwinError};
 use crate::grasp::Grasp;
 use crate::gripper as g;
+pub use crate::gripper::{APPROACH_DISTANCE, PRESHAPE_MARGIN};
 use crate::model::{self, ArmPlacement, Mode, ModelOptions, names};
 use crate::ur3e;
 use glam::{DMat3, DMat4, DQuat, DVec3};
@@ -32,23 +51,32 @@ use rayon::prelude::*;
 use scenes::ResolvedScene;
 use serde::{Deserialize, Serialize};
 
-/// Distance of the pre-grasp pose behind the grasp along the approach, m.
-pub const APPROACH_DISTANCE: f64 = 0.10;
 /// Lift height after closing, m.
 pub const LIFT_HEIGHT: f64 = 0.10;
 /// Hold time after the lift, s.
 pub const HOLD_TIME: f64 = 2.0;
-/// Extra opening before the approach beyond the grasp width, m.
-pub const PRESHAPE_MARGIN: f64 = 0.01;
 /// Contact normal force between the robot and the desk or an object before closing that counts
 /// as a collision, N.
 pub const COLLISION_FORCE: f64 = 5.0;
 /// Displacement of any object before closing that counts as a collision, m.
 pub const PUSH_DISTANCE: f64 = 0.005;
-/// Approach and lift durations, s (0.1 m in 0.5 s, peak 0.19 m/s on the smooth profile).
-const APPROACH_TIME: f64 = 0.5;
-const LIFT_TIME: f64 = 0.5;
-/// Cartesian path resolution for the IK along approach and lift, m.
+/// Approach duration, s: 0.1 m on the quintic profile peaks at 0.125 m/s, slow enough that the
+/// position-controlled arm tracks its path within about a millimetre.
+pub const APPROACH_TIME: f64 = 1.5;
+/// Time the gripper rests at the grasp pose before closing, s (the arm settles on its path's end).
+pub const PRE_CLOSE_SETTLE: f64 = 0.2;
+/// Lift duration, s (0.1 m, peak 0.19 m/s).
+pub const LIFT_TIME: f64 = 1.0;
+/// Any object faster than this (m/s) means the solver threw it: the trial is `unstable`.
+pub const UNSTABLE_SPEED: f64 = 2.0;
+/// Clearance the transit keeps between the robot and the desk or objects, m (checked on the
+/// planning model, whose robot geoms have this contact margin).
+pub const TRANSIT_CLEARANCE: f64 = 0.005;
+/// Largest joint change between two collision checks along a transit, rad.
+pub const TRANSIT_CHECK_STEP: f64 = 0.02;
+/// Height of the gripper's lowest point above the tallest object at the hover pose, m.
+pub const HOVER_CLEARANCE: f64 = 0.05;
+/// Cartesian path resolution for the IK along approach, descent and lift, m.
 const PATH_STEP: f64 = 0.005;
 /// Largest joint change allowed between path points before the path counts as broken (a
 /// branch flip), rad.
@@ -66,7 +94,9 @@ pub enum Outcome {
     Success,
     /// No IK solution within limits (arm mode).
     Unreachable,
-    /// The robot pushed the desk or an object before closing.
+    /// No collision-free way to the pre-grasp, or the robot hit something on the way there.
+    TransitCollision,
+    /// The robot pushed the desk or an object on the approach, before closing.
     Collision,
     /// Nothing (of the target) between the fingers after closing.
     Empty,
@@ -99,24 +129,66 @@ pub struct TrialResult {
     pub closed_width: f64,
     /// The arm configuration chosen for the grasp, rad (arm mode).
     pub grasp_configuration: Option<[f64; 6]>,
+    /// Whether the transit went through the hover pose (arm mode).
+    #[serde(default)]
+    pub hover_transit: bool,
+    /// Largest linear speed of any object during the trial, m/s.
+    #[serde(default)]
+    pub max_object_speed: f64,
+    /// Some object moved faster than [`UNSTABLE_SPEED`]: the simulation, not the grasp, failed.
+    #[serde(default)]
+    pub unstable: bool,
     /// Simulated time, s.
     pub sim_time: f64,
     /// Simulation steps taken.
     pub steps: usize,
 }
 
-/// Key frames of one trial: the full `qpos` of the model every `every` steps, replayable with
-/// `mj_forward` on the model `glassgrasp twin export` writes for the same scene and mode.
+/// The recorded state of one trial, enough to replay it step for step in MuJoCo (the Python
+/// bindings included) on the model `glassgrasp twin export` writes for the same scene and mode:
+/// reset, set `qpos`, `qvel`, `ctrl` (and the mocap pose in floating mode) from frame 0, call
+/// `mj_forward`, then for every later frame set its `ctrl` (and mocap pose) and call `mj_step`
+/// `every` times. With `every` = 1 the replay reproduces every frame bit for bit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
     /// Index of the grasp.
     pub grasp_index: usize,
-    /// Time between key frames, s.
+    /// Simulation steps between frames.
+    pub every: usize,
+    /// Time between frames, s.
     pub dt: f64,
     /// Length of each `qpos`.
     pub nq: usize,
-    /// `(time s, qpos)` key frames.
-    pub frames: Vec<(f64, Vec<f64>)>,
+    /// Frame 0 is the state before the first step; frame k > 0 the state after step k·`every`,
+    /// with the controls applied during its last step.
+    pub frames: Vec<Frame>,
+}
+
+/// One recorded state (see [`Trajectory`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Simulation time, s.
+    pub time: f64,
+    /// Generalised positions (MuJoCo `qpos`).
+    pub qpos: Vec<f64>,
+    /// Generalised velocities (MuJoCo `qvel`).
+    pub qvel: Vec<f64>,
+    /// Actuator controls (MuJoCo `ctrl`; arm: joint target − home, rad; gripper: closing travel, m).
+    pub ctrl: Vec<f64>,
+    /// Mocap body position and quaternion (w x y z) in floating mode; empty in arm mode.
+    pub mocap: Vec<f64>,
+}
+
+impl Frame {
+    fn of(data: &MjData<&MjModel>, floating: bool) -> Frame {
+        let mocap = if floating {
+            let (p, q) = (data.mocap_pos()[0], data.mocap_quat()[0]);
+            vec![p[0], p[1], p[2], q[0], q[1], q[2], q[3]]
+        } else {
+            Vec::new()
+        };
+        Frame { time: data.time(), qpos: data.qpos().to_vec(), qvel: data.qvel().to_vec(), ctrl: data.ctrl().to_vec(), mocap }
+    }
 }
 
 /// Who owns a geom.
@@ -133,12 +205,17 @@ enum Owner {
 /// shared by all threads, each with its own `MjData`.
 pub struct Twin {
     model: MjModel,
+    /// The same model with a [`TRANSIT_CLEARANCE`] contact margin on the robot: for planning only.
+    plan_model: MjModel,
     mode: Mode,
     world_from_base: DMat4,
     base_from_world: DMat4,
     object_ids: Vec<u16>,
     object_body: Vec<usize>,
     object_qpos: Vec<usize>,
+    object_dof: Vec<usize>,
+    /// Height of the tallest object's top, world z, m.
+    tallest_top: f64,
     arm_qpos: [usize; 6],
     arm_ctrl: [usize; 6],
     finger_qpos: [usize; 2],
@@ -159,11 +236,21 @@ fn pose_of(t: &DMat4) -> (DVec3, DQuat) {
     (t.w_axis.truncate(), DQuat::from_mat3(&DMat3::from_mat4(*t)).normalize())
 }
 
-/// A planned arm motion for one grasp.
+/// A planned arm motion for one grasp: joint paths (rad) from home to the pre-grasp, along the
+/// approach and along the lift.
 struct ArmPlan {
-    pre: [f64; 6],
+    transit: Vec<[f64; 6]>,
+    hover: bool,
     approach: Vec<[f64; 6]>,
     lift: Vec<[f64; 6]>,
+}
+
+/// Why no arm plan exists.
+enum NoPlan {
+    /// No IK solution with continuous approach and lift paths.
+    Unreachable,
+    /// Solutions exist, but every transit collides (with what, first found).
+    TransitBlocked(String),
 }
 
 impl Twin {
@@ -171,6 +258,8 @@ impl Twin {
     pub fn new(scene: &ResolvedScene, opts: &ModelOptions) -> Result<Twin> {
         let xml = model::mjcf(scene, opts)?;
         let m = MjModel::from_xml_string(&xml).map_err(|e| TwinError::Model(e.to_string()))?;
+        let plan_xml = model::mjcf(scene, &ModelOptions { robot_margin: TRANSIT_CLEARANCE, ..*opts })?;
+        let plan_model = MjModel::from_xml_string(&plan_xml).map_err(|e| TwinError::Model(e.to_string()))?;
         let body =
             |n: &str| m.name_to_id(MjtObjBase::mjOBJ_BODY, n).ok_or_else(|| TwinError::Model(format!("body `{n}` missing")));
         let joint =
@@ -180,10 +269,15 @@ impl Twin {
         };
         let mut object_body = Vec::new();
         let mut object_qpos = Vec::new();
+        let mut object_dof = Vec::new();
+        let mut tallest_top = 0.0f64;
         for o in &scene.objects {
             let name = names::object_body(o.id);
             object_body.push(body(&name)?);
             object_qpos.push(m.jnt_qposadr()[joint(&name)?] as usize);
+            object_dof.push(m.jnt_dofadr()[joint(&name)?] as usize);
+            let mesh = o.world_mesh();
+            tallest_top = mesh.positions.iter().map(|p| p.z as f64).fold(tallest_top, f64::max);
         }
         let mut arm_qpos = [0; 6];
         let mut arm_ctrl = [0; 6];
@@ -248,14 +342,20 @@ impl Twin {
             };
         }
         let world_from_base = opts.placement.world_from_base();
+        if plan_model.ffi().ngeom != m.ffi().ngeom || plan_model.ffi().nq != m.ffi().nq {
+            return Err(TwinError::Model("the planning model differs from the simulated one in its geoms or joints".into()));
+        }
         Ok(Twin {
             model: m,
+            plan_model,
             mode: opts.mode,
             world_from_base,
             base_from_world: world_from_base.inverse(),
             object_ids: scene.objects.iter().map(|o| o.id).collect(),
             object_body,
             object_qpos,
+            object_dof,
+            tallest_top,
             arm_qpos,
             arm_ctrl,
             finger_qpos,
@@ -305,44 +405,121 @@ impl Twin {
         ArmKinematics { base_from_world: self.base_from_world }
     }
 
-    /// True when the arm links (not the gripper) touch the desk or an object at configuration `q`.
-    fn arm_collides(&self, data: &mut MjData<&MjModel>, q: &[f64; 6]) -> bool {
+    /// What the robot touches (`desk` or `object_<id>`) closer than [`TRANSIT_CLEARANCE`] at
+    /// arm configuration `q` with the fingers at `closure` (m of closing travel): the arm links
+    /// only (`arm_only`), or the arm and the gripper. `data` belongs to the planning model.
+    fn robot_contact(&self, data: &mut MjData<&MjModel>, q: &[f64; 6], closure: f64, arm_only: bool) -> Option<String> {
         data.reset();
         for i in 0..6 {
             data.qpos_mut()[self.arm_qpos[i]] = q[i];
         }
+        for k in 0..2 {
+            data.qpos_mut()[self.finger_qpos[k]] = 0.5 * closure;
+        }
         data.forward();
-        data.contact().iter().any(|c| {
+        data.contact().iter().find_map(|c| {
             let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
-            c.dist < 0.0
-                && ((self.arm_geom[a] && matches!(self.owner[b], Owner::Desk | Owner::Object(_)))
-                    || (self.arm_geom[b] && matches!(self.owner[a], Owner::Desk | Owner::Object(_))))
+            let robot =
+                |gi: usize| if arm_only { self.arm_geom[gi] } else { matches!(self.owner[gi], Owner::Robot | Owner::Pad(_)) };
+            let other = if robot(a) {
+                b
+            } else if robot(b) {
+                a
+            } else {
+                return None;
+            };
+            (c.dist < TRANSIT_CLEARANCE).then(|| self.owner_name(other)).flatten()
         })
     }
 
-    /// Plans the arm motion: among the IK solutions of the grasp pose (nearest home first), the
-    /// first whose approach and lift paths are continuous and within limits and whose arm is
-    /// collision-free at the grasp; when all collide, the first feasible one.
-    fn plan_arm(&self, data: &mut MjData<&MjModel>, pre: &DMat4, grasp: &DMat4, lift: &DMat4) -> Option<(ArmPlan, [f64; 6])> {
-        let mut fallback = None;
-        let k = self.kinematics();
-        for q_grasp in ur3e::solutions_near(&k.base_from_flange(grasp), &ur3e::HOME) {
-            // Walk back from the grasp to the pre-grasp, so the approach ends exactly at q_grasp.
-            let Some(mut back) = k.ik_path(grasp, pre, q_grasp) else { continue };
-            let Some(lift_path) = k.ik_path(grasp, lift, q_grasp) else { continue };
-            back.reverse();
-            let plan = ArmPlan { pre: back[0], approach: back, lift: lift_path };
-            if !self.arm_collides(data, &q_grasp) && !self.arm_collides(data, &plan.pre) {
-                return Some((plan, q_grasp));
-            }
-            if fallback.is_none() {
-                fallback = Some((plan, q_grasp));
-            }
+    /// `desk` or `object_<id>` for a geom of the desk or an object.
+    fn owner_name(&self, geom: usize) -> Option<String> {
+        match self.owner[geom] {
+            Owner::Desk => Some(names::DESK.to_string()),
+            Owner::Object(k) => Some(names::object_body(self.object_ids[k])),
+            _ => None,
         }
-        fallback
     }
 
-    /// Runs one grasp; `trajectory_every` > 0 records key frames every that many steps.
+    /// The first contact along a joint path (checked at joint steps of at most
+    /// [`TRANSIT_CHECK_STEP`]) with the gripper at `closure`, of the arm links only
+    /// (`arm_only`) or of the whole robot.
+    fn path_contact(&self, data: &mut MjData<&MjModel>, path: &[[f64; 6]], closure: f64, arm_only: bool) -> Option<String> {
+        for w in path.windows(2) {
+            let jump = (0..6).map(|i| (w[1][i] - w[0][i]).abs()).fold(0.0, f64::max);
+            let n = (jump / TRANSIT_CHECK_STEP).ceil().max(1.0) as usize;
+            for k in 1..=n {
+                let u = k as f64 / n as f64;
+                let q = std::array::from_fn(|i| w[0][i] + (w[1][i] - w[0][i]) * u);
+                if let Some(hit) = self.robot_contact(data, &q, closure, arm_only) {
+                    return Some(hit);
+                }
+            }
+        }
+        None
+    }
+
+    /// The hover pose above the pre-grasp `pre` (same orientation): the gripper's lowest point
+    /// (its fingertips or its base's rim) [`HOVER_CLEARANCE`] above the tallest object.
+    fn hover_pose(&self, pre: &DMat4) -> DMat4 {
+        let x = pre.x_axis.truncate();
+        let tips_below = (-x.z).max(0.0) * g::TIP_X;
+        let rim_below = g::BASE_RADIUS * (1.0 - x.z * x.z).max(0.0).sqrt();
+        let z = self.tallest_top + HOVER_CLEARANCE + tips_below.max(rim_below);
+        let mut hover = *pre;
+        hover.w_axis.z = hover.w_axis.z.max(z);
+        hover
+    }
+
+    /// Plans the arm motion (see the module docs' transit planning) on `data` of the planning
+    /// model; the gripper is at `closure`.
+    fn plan_arm(
+        &self,
+        data: &mut MjData<&MjModel>,
+        pre: &DMat4,
+        grasp: &DMat4,
+        lift: &DMat4,
+        closure: f64,
+    ) -> std::result::Result<(ArmPlan, [f64; 6]), NoPlan> {
+        let k = self.kinematics();
+        let hover = self.hover_pose(pre);
+        let mut blocked: Option<String> = None;
+        for q_grasp in ur3e::solutions_near(&k.base_from_flange(grasp), &ur3e::HOME) {
+            // Walk back from the grasp to the pre-grasp, so the approach ends exactly at q_grasp.
+            let Some(mut approach) = k.ik_path(grasp, pre, q_grasp) else { continue };
+            let Some(lift_path) = k.ik_path(grasp, lift, q_grasp) else { continue };
+            approach.reverse();
+            let q_pre = approach[0];
+            // The arm links (the gripper is the grasp stage's to check) along the approach.
+            let arm_hit =
+                self.robot_contact(data, &q_pre, closure, true).or_else(|| self.path_contact(data, &approach, closure, true));
+            if let Some(hit) = arm_hit {
+                blocked.get_or_insert(hit);
+                continue;
+            }
+            let direct = vec![ur3e::HOME, q_pre];
+            let mut routes = vec![(direct, false)];
+            if hover.w_axis.z > pre.w_axis.z + PATH_STEP {
+                if let Some(mut descent) = k.ik_path(pre, &hover, q_pre) {
+                    descent.reverse();
+                    let mut via = vec![ur3e::HOME];
+                    via.extend(descent);
+                    routes.push((via, true));
+                }
+            }
+            for (transit, hover) in routes {
+                match self.path_contact(data, &transit, closure, false) {
+                    None => return Ok((ArmPlan { transit, hover, approach, lift: lift_path }, q_grasp)),
+                    Some(hit) => {
+                        blocked.get_or_insert(hit);
+                    }
+                }
+            }
+        }
+        Err(blocked.map_or(NoPlan::Unreachable, NoPlan::TransitBlocked))
+    }
+
+    /// Runs one grasp; `trajectory_every` > 0 records the state every that many steps.
     pub fn run_trial(
         &self,
         data: &mut MjData<&MjModel>,
@@ -356,7 +533,7 @@ impl Twin {
             known: self.object_ids.clone(),
         })?;
         let (pre, wfg, lift) = trial_poses(grasp);
-        let open_closure = g::closure_for_width((grasp.width + PRESHAPE_MARGIN).min(g::STROKE));
+        let open_closure = g::closure_for_width(g::preshape_opening(grasp.width).unwrap_or(g::STROKE));
         let mut result = TrialResult {
             grasp_index: index,
             object_id: self.object_ids[target],
@@ -369,16 +546,25 @@ impl Twin {
             final_grip_force: 0.0,
             closed_width: g::STROKE - open_closure,
             grasp_configuration: None,
+            hover_transit: false,
+            max_object_speed: 0.0,
+            unstable: false,
             sim_time: 0.0,
             steps: 0,
         };
         let plan = match self.mode {
-            Mode::Arm => match self.plan_arm(data, &pre, &wfg, &lift) {
-                Some((p, q)) => {
+            Mode::Arm => match self.plan_arm(&mut self.plan_model.make_data(), &pre, &wfg, &lift, open_closure) {
+                Ok((p, q)) => {
                     result.grasp_configuration = Some(q);
+                    result.hover_transit = p.hover;
                     Some(p)
                 }
-                None => return Ok((result, None)),
+                Err(NoPlan::Unreachable) => return Ok((result, None)),
+                Err(NoPlan::TransitBlocked(hit)) => {
+                    result.outcome = Outcome::TransitCollision;
+                    result.collided_with = Some(hit);
+                    return Ok((result, None));
+                }
             },
             Mode::Floating => None,
         };
@@ -390,7 +576,7 @@ impl Twin {
             Some(_) => {
                 for i in 0..6 {
                     data.qpos_mut()[self.arm_qpos[i]] = ur3e::HOME[i];
-                    data.ctrl_mut()[self.arm_ctrl[i]] = ur3e::HOME[i];
+                    data.ctrl_mut()[self.arm_ctrl[i]] = 0.0;
                 }
             }
             None => {
@@ -406,46 +592,84 @@ impl Twin {
         }
         data.ctrl_mut()[self.grip_ctrl] = open_closure;
         data.forward();
+        if plan.is_none() {
+            // Floating: a gripper spawned inside an object or the desk is never simulated.
+            let spawn_hit = data.contact().iter().find_map(|c| {
+                let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
+                let robot = |gi: usize| matches!(self.owner[gi], Owner::Robot | Owner::Pad(_));
+                let other = if robot(a) {
+                    b
+                } else if robot(b) {
+                    a
+                } else {
+                    return None;
+                };
+                (c.dist < 0.0).then(|| self.owner_name(other)).flatten()
+            });
+            if let Some(hit) = spawn_hit {
+                result.outcome = Outcome::TransitCollision;
+                result.collided_with = Some(hit);
+                return Ok((result, None));
+            }
+        }
         let start: Vec<DVec3> = self.object_body.iter().map(|&b| DVec3::from_array(data.xpos()[b])).collect();
         let target_z0 = data.xipos()[self.object_body[target]][2];
         let dt = self.model.opt().timestep;
-        let transit = match &plan {
-            Some(p) => (2.0 * ur3e::travel_time(&ur3e::HOME, &p.pre)).max(MIN_TRANSIT),
-            None => 0.0,
+        let floating = plan.is_none();
+        // The transit, timed by the joints' speed limits along its whole path.
+        let (transit_arc, transit) = match &plan {
+            Some(p) => {
+                let mut arc = vec![0.0];
+                for w in p.transit.windows(2) {
+                    arc.push(arc[arc.len() - 1] + ur3e::travel_time(&w[0], &w[1]));
+                }
+                let total = arc[arc.len() - 1];
+                (arc, (2.0 * total).max(MIN_TRANSIT))
+            }
+            None => (Vec::new(), 0.0),
         };
         let mut traj = (trajectory_every > 0).then(|| Trajectory {
             grasp_index: index,
+            every: trajectory_every,
             dt: dt * trajectory_every as f64,
             nq: self.model.ffi().nq as usize,
-            frames: Vec::new(),
+            frames: vec![Frame::of(data, floating)],
         });
         let mut steps = 0usize;
+        let mut max_speed = 0.0f64;
         let mut step = |data: &mut MjData<&MjModel>, traj: &mut Option<Trajectory>| {
             data.step();
             steps += 1;
+            for &d in &self.object_dof {
+                let v = &data.qvel()[d..d + 3];
+                max_speed = max_speed.max((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
+            }
             if let Some(t) = traj.as_mut() {
                 if steps % trajectory_every == 0 {
-                    t.frames.push((data.time(), data.qpos().to_vec()));
+                    t.frames.push(Frame::of(data, floating));
                 }
             }
         };
+        let set_arm = |data: &mut MjData<&MjModel>, q: &[f64; 6]| {
+            for i in 0..6 {
+                data.ctrl_mut()[self.arm_ctrl[i]] = q[i] - ur3e::HOME[i];
+            }
+        };
 
-        // Phase 1 + 2: transit and approach, watching for collisions.
-        let pre_close_time = transit + APPROACH_TIME;
-        let nsteps = (pre_close_time / dt).round() as usize;
+        // Phase 1 + 2: transit, approach and settling, watching for collisions.
+        let approach_end = transit + APPROACH_TIME;
+        let nsteps = ((approach_end + PRE_CLOSE_SETTLE) / dt).round() as usize;
         for s in 1..=nsteps {
             let t = s as f64 * dt;
             match &plan {
                 Some(p) => {
                     let q = if t <= transit {
-                        let u = smooth(t / transit);
-                        std::array::from_fn(|i| ur3e::HOME[i] + (p.pre[i] - ur3e::HOME[i]) * u)
+                        let total = transit_arc[transit_arc.len() - 1];
+                        interp_arc(&p.transit, &transit_arc, total * smooth(t / transit))
                     } else {
                         interp_path(&p.approach, smooth((t - transit) / APPROACH_TIME))
                     };
-                    for i in 0..6 {
-                        data.ctrl_mut()[self.arm_ctrl[i]] = q[i];
-                    }
+                    set_arm(data, &q);
                 }
                 None => {
                     let u = smooth(t / APPROACH_TIME);
@@ -455,10 +679,8 @@ impl Twin {
             }
             step(data, &mut traj);
             if self.check_collision(data, &start, &mut result) {
-                result.outcome = Outcome::Collision;
-                result.sim_time = data.time();
-                result.steps = steps;
-                return Ok((result, traj));
+                result.outcome = if t <= transit { Outcome::TransitCollision } else { Outcome::Collision };
+                return Ok((self.finish(data, result, steps, max_speed), traj));
             }
         }
 
@@ -491,15 +713,12 @@ impl Twin {
         result.grip_force = l + r;
         if l <= 0.0 || r <= 0.0 {
             result.outcome = Outcome::Empty;
-            result.sim_time = data.time();
-            result.steps = steps;
             result.lift_height = data.xipos()[self.object_body[target]][2] - target_z0;
-            return Ok((result, traj));
+            return Ok((self.finish(data, result, steps, max_speed), traj));
         }
         data.ctrl_mut()[self.grip_ctrl] = g::STROKE;
 
         // Phase 4 + 5: lift and hold.
-        let t0 = data.time();
         let grasp_p = wfg.w_axis.truncate();
         let n_lift = (LIFT_TIME / dt).round() as usize;
         let n_hold = (HOLD_TIME / dt).round() as usize;
@@ -507,12 +726,7 @@ impl Twin {
         for s in 1..=(n_lift + n_hold) {
             let u = smooth((s as f64 * dt) / LIFT_TIME);
             match &plan {
-                Some(p) => {
-                    let q = interp_path(&p.lift, u);
-                    for i in 0..6 {
-                        data.ctrl_mut()[self.arm_ctrl[i]] = q[i];
-                    }
-                }
+                Some(p) => set_arm(data, &interp_path(&p.lift, u)),
                 None => self.set_mocap(data, grasp_p + LIFT_HEIGHT * u * DVec3::Z, pre_q),
             }
             step(data, &mut traj);
@@ -527,15 +741,21 @@ impl Twin {
                 lost = 0.0;
             }
         }
-        let _ = t0;
         let (l, r) = self.pad_forces(data, target);
         result.final_grip_force = l + r;
         result.lift_height = data.xipos()[self.object_body[target]][2] - target_z0;
         result.outcome =
             if l > 0.0 && r > 0.0 && result.lift_height > 0.5 * LIFT_HEIGHT { Outcome::Success } else { Outcome::Slipped };
+        Ok((self.finish(data, result, steps, max_speed), traj))
+    }
+
+    /// Fills in the time, step count and stability of a finished trial.
+    fn finish(&self, data: &MjData<&MjModel>, mut result: TrialResult, steps: usize, max_speed: f64) -> TrialResult {
         result.sim_time = data.time();
         result.steps = steps;
-        Ok((result, traj))
+        result.max_object_speed = max_speed;
+        result.unstable = max_speed > UNSTABLE_SPEED;
+        result
     }
 
     fn set_mocap(&self, data: &mut MjData<&MjModel>, p: DVec3, q: DQuat) {
@@ -595,13 +815,14 @@ impl Twin {
     }
 
     /// Runs every grasp, in parallel over the rayon pool with one `MjData` per worker; results
-    /// in grasp order. With `trajectories`, key frames every 10 steps (20 ms) are returned too.
-    pub fn run_all(&self, grasps: &[Grasp], trajectories: bool) -> Result<Vec<(TrialResult, Option<Trajectory>)>> {
+    /// in grasp order. With `trajectory_every` > 0, the state every that many steps is returned
+    /// too (1 = every step, for an exact replay).
+    pub fn run_all(&self, grasps: &[Grasp], trajectory_every: usize) -> Result<Vec<(TrialResult, Option<Trajectory>)>> {
         self.check_grasps(grasps)?;
         grasps
             .par_iter()
             .enumerate()
-            .map_init(|| self.make_data(), |data, (i, gr)| self.run_trial(data, gr, i, if trajectories { 10 } else { 0 }))
+            .map_init(|| self.make_data(), |data, (i, gr)| self.run_trial(data, gr, i, trajectory_every))
             .collect()
     }
 
@@ -622,6 +843,18 @@ impl Twin {
     pub fn world_from_base(&self) -> DMat4 {
         self.world_from_base
     }
+}
+
+/// Linear interpolation along a joint path whose points lie at the increasing arc values `arc`,
+/// at arc value `x`.
+fn interp_arc(path: &[[f64; 6]], arc: &[f64], x: f64) -> [f64; 6] {
+    if path.len() == 1 {
+        return path[0];
+    }
+    let k = arc.partition_point(|&a| a <= x).clamp(1, path.len() - 1) - 1;
+    let span = arc[k + 1] - arc[k];
+    let w = if span > 0.0 { ((x - arc[k]) / span).clamp(0.0, 1.0) } else { 1.0 };
+    std::array::from_fn(|i| path[k][i] * (1.0 - w) + path[k + 1][i] * w)
 }
 
 /// Linear interpolation along a joint path at parameter `u` ∈ [0, 1].

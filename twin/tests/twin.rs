@@ -71,7 +71,8 @@ fn every_generated_model_loads_and_steps_without_warnings() {
         data.reset();
         let nu = m.ffi().nu as usize;
         let ctrl0: Vec<f64> = match o.mode {
-            Mode::Arm => twin::ur3e::HOME.iter().copied().chain([0.0]).collect(),
+            // Arm controls are offsets from home (see twin::model): 0 holds home.
+            Mode::Arm => vec![0.0; 7],
             Mode::Floating => vec![0.0],
         };
         assert_eq!(ctrl0.len(), nu);
@@ -173,7 +174,7 @@ fn trials_are_deterministic_and_parallel_matches_serial() {
     let scene = cup_scene();
     let twin = Twin::new(&scene, &opts(Mode::Floating)).unwrap();
     let grasps = [top_down_grasp(0.0, None), top_down_grasp(0.05, None), top_down_grasp(0.0, None)];
-    let par = twin.run_all(&grasps, false).unwrap();
+    let par = twin.run_all(&grasps, 0).unwrap();
     let serial: Vec<_> =
         grasps.iter().enumerate().map(|(i, g)| twin.run_trial(&mut twin.make_data(), g, i, 0).unwrap().0).collect();
     for (p, s) in par.iter().zip(&serial) {
@@ -191,7 +192,7 @@ fn bad_inputs_give_clear_errors() {
     let twin = Twin::new(&scene, &opts(Mode::Floating)).unwrap();
     let mut g = top_down_grasp(0.0, None);
     g.object_id = 7;
-    let msg = twin.run_all(&[g], false).unwrap_err().to_string();
+    let msg = twin.run_all(&[g], 0).unwrap_err().to_string();
     assert!(msg.contains("object id 7") && msg.contains("[1]"), "{msg}");
     // A scene file with a missing field names the file and the field.
     let dir = std::env::temp_dir().join(format!("twin-bad-scene-{}", std::process::id()));
@@ -201,4 +202,90 @@ fn bad_inputs_give_clear_errors() {
     let msg = ResolvedScene::load(&p).unwrap_err().to_string();
     assert!(msg.contains("scene.json") && msg.contains("missing field"), "{msg}");
     std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn the_arm_model_rests_at_qpos0_with_zero_controls() {
+    // MuJoCo's viewer opens a model at qpos0 with every control 0: the arm must hold home clear
+    // of the objects, and nothing may move.
+    let scene = SceneSpec::load("default").unwrap().resolve().unwrap();
+    let twin = Twin::new(&scene, &opts(Mode::Arm)).unwrap();
+    let mut data = twin.make_data();
+    data.reset();
+    assert!(data.ctrl().iter().all(|&c| c == 0.0));
+    data.forward();
+    let start: Vec<f64> = data.xpos().iter().flatten().copied().collect();
+    for _ in 0..1000 {
+        data.step();
+    }
+    let moved = data.xpos().iter().flatten().zip(&start).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-4, "a body moved {moved} m in 2 s from qpos0");
+    // qpos0 is the home pose: the flange where the DH chain puts it at HOME.
+    let wfb = twin.world_from_base();
+    let flange = wfb * twin::ur3e::forward(&twin::ur3e::HOME);
+    let site = twin.model().name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_SITE, "tcp").unwrap();
+    let tcp = DVec3::from_array(data.site_xpos()[site]);
+    let tip_axis = flange.z_axis.truncate();
+    let expected = flange.w_axis.truncate() + tip_axis * (twin::gripper::TIP_X - 0.5 * twin::gripper::PAD_LENGTH);
+    assert!((tcp - expected).length() < 1e-6, "tcp {tcp} vs DH {expected}");
+}
+
+#[test]
+fn a_recorded_arm_trial_replays_bit_for_bit_from_its_controls() {
+    let scene = cup_scene();
+    let twin = Twin::new(&scene, &opts(Mode::Arm)).unwrap();
+    let (result, traj) = twin.run_trial(&mut twin.make_data(), &top_down_grasp(0.0, None), 0, 1).unwrap();
+    assert_eq!(result.outcome, Outcome::Success);
+    let traj = traj.unwrap();
+    assert_eq!(traj.frames.len(), result.steps + 1);
+    // Replay on a fresh MjData of the exported model text, as MuJoCo's Python bindings would.
+    let model = mujoco_rs::prelude::MjModel::from_xml_string(twin.xml()).unwrap();
+    let mut data = model.make_data();
+    let f0 = &traj.frames[0];
+    data.qpos_mut().copy_from_slice(&f0.qpos);
+    data.qvel_mut().copy_from_slice(&f0.qvel);
+    data.ctrl_mut().copy_from_slice(&f0.ctrl);
+    data.forward();
+    for f in &traj.frames[1..] {
+        data.ctrl_mut().copy_from_slice(&f.ctrl);
+        data.step();
+    }
+    let last = traj.frames.last().unwrap();
+    assert_eq!(data.qpos(), &last.qpos[..]);
+    assert_eq!(data.qvel(), &last.qvel[..]);
+}
+
+#[test]
+fn a_neighbour_between_home_and_the_grasp_is_never_touched() {
+    // A tall box stands between the arm's home and the cup: the planned transit must pass it
+    // without touching it.
+    let mut scene = cup_scene();
+    let mut boxy = tall_box();
+    boxy.world_from_object = Pose::new(Quat::IDENTITY, Vec3::new(-0.07, 0.03, 0.0));
+    scene.objects.push(boxy);
+    let twin = Twin::new(&scene, &opts(Mode::Arm)).unwrap();
+    let r = run(&twin, &top_down_grasp(0.0, None));
+    assert_eq!(r.outcome, Outcome::Success, "{r:?}");
+    assert!(r.displacement_before_close < 0.002, "{r:?}");
+    // Floating mode: a gripper whose pre-grasp pose lies inside the box is never simulated.
+    let floating = Twin::new(&scene, &opts(Mode::Floating)).unwrap();
+    // Approach along +x, 2 cm open, to a point beside the cup: 10 cm back the fingers are
+    // inside the box.
+    let mut g = top_down_grasp(0.0, Some(0.02));
+    g.translation = DVec3::new(0.03, 0.03, 0.08);
+    g.rotation = DMat3::from_cols(DVec3::X, DVec3::Y, DVec3::Z);
+    let r = run(&floating, &g);
+    assert_eq!(r.outcome, Outcome::TransitCollision, "{r:?}");
+    assert_eq!(r.steps, 0);
+    assert_eq!(r.collided_with.as_deref(), Some("object_2"));
+}
+
+/// A 6 × 6 × 16 cm box (id 2) with the tiny preset's box material.
+fn tall_box() -> SceneObject {
+    let tiny = SceneSpec::load("tiny").unwrap().resolve().unwrap();
+    let mut b = tiny.objects.iter().find(|o| !o.is_transparent()).unwrap().clone();
+    b.id = 2;
+    b.name = "box".into();
+    b.shape = Shape::Box { half_extents: Vec3::new(0.03, 0.03, 0.08) };
+    b
 }

@@ -39,9 +39,10 @@ pub fn quantise_mu(mu_required: f32, grid: &[f32]) -> Option<f32> {
     grid.iter().copied().find(|&m| mu_required <= m + 1e-6)
 }
 
-/// GraspNet's score of a grasp whose contacts need `mu_min`: 1.1 − μ_min.
+/// GraspNet's score of a grasp whose contacts need `mu_min`: 1.1 − μ_min, computed in f64 and
+/// rounded to 1e-6, so that it is the f32 nearest the decimal (0.7, not 0.70000005).
 pub fn score_from_mu(mu_min: f32) -> f32 {
-    1.1 - mu_min
+    ((1.1 - mu_min as f64) * 1e6).round() as f32 / 1e6
 }
 
 #[cfg(test)]

@@ -160,12 +160,13 @@ impl Grasp {
     pub fn to_world(&self, p_gripper: Vec3) -> Vec3 {
         self.rotation * p_gripper + self.translation
     }
-    /// The graspnetAPI 17-column row (R row-major).
+    /// The graspnetAPI 17-column row (R row-major). The score is written rounded to 1e-6 (an
+    /// f32 holds about 7 digits), so that 1.1 − 0.1 is stored as 1.0, not 1.0000000149.
     pub fn to_row(&self) -> [f64; GRASP_ARRAY_LEN] {
         let r = self.rotation;
         let t = self.translation;
         [
-            self.score as f64,
+            (self.score as f64 * 1e6).round() / 1e6,
             self.width as f64,
             self.height as f64,
             self.depth as f64,

@@ -24,7 +24,8 @@
 //!   another segment or of the background between the fingers (the fingers would close on it);
 //! * empty: fewer than [`GraspConfig::min_points_between`] object points between the fingers
 //!   (graspnetAPI's `empty_thresh` = 10);
-//! * no contact / no force closure, below.
+//! * no contact / no force closure, below;
+//! * approach collision: the executed gripper's swept approach, below (checked in rank order).
 //!
 //! # Contacts and score
 //! The contact of the left finger is the centroid of the object points between the fingers whose y
@@ -33,15 +34,28 @@
 //! face the finger (outward); likewise for the right finger at the highest y. The two contacts are
 //! tested for force closure on GraspNet's μ grid ([`closure`]); score = 1.1 − μ_min.
 //!
-//! # Output
-//! Non-maximum suppression in SE(3) per object (graspnetAPI's 3 cm / 30°, [`nms`]), then the top
-//! [`GraspConfig::top_k`] per object, in graspnetAPI's 17-column layout ([`gripper`]), written as
-//! `.npy` and JSON by [`io`].
+//! The score written (column 0) is GraspNet's quantised 1.1 − μ_min, as the paper's Table I
+//! reports it; it saturates (a third of the truth grasps score exactly 1.0), so it does not rank.
+//!
+//! # Rank, executability and output
+//! Per object, the candidates are ranked ([`rank_key`]): grasps held on the pad faces before
+//! those held at the pads' tip edges (a contact within [`GraspConfig::min_tip_distance`] of the
+//! fingertips: in the twin, round glassware held so slipped out in 13 of 13 trials, the edge
+//! tilting the contact normal 40° off the closing axis; README § Twin), then by the unquantised
+//! friction the contacts need (in buckets of [`RANK_MU_STEP`]), then by the distance of the grasp
+//! axis from the object cloud's centroid. In that order each candidate must pass graspnetAPI's SE(3)
+//! non-maximum suppression against the grasps already kept (3 cm / 30°, [`nms`]) and the
+//! executability check ([`executable`]: the real 2F-85 of [`robotiq`], opened to the preshape the
+//! twin uses and inflated by 3 mm, swept along the 10 cm approach, against the cloud and the desk
+//! plane) until [`GraspConfig::top_k`] are kept per object (graspnetAPI caps grasps per object
+//! before ranking a scene). The file lists objects by id, each object's grasps in rank order, in
+//! graspnetAPI's 17-column layout ([`gripper`]), written as `.npy` and JSON by [`io`].
 pub mod closure;
 pub mod gripper;
 pub mod io;
 pub mod nms;
 pub mod npy;
+pub mod robotiq;
 pub mod sampling;
 
 pub use gripper::{GRASP_ARRAY_LEN, Grasp, Gripper, GripperRegion, rotation_from_approach};
@@ -61,11 +75,12 @@ use serde::{Deserialize, Serialize};
 /// | `views` | 300 | Fibonacci views (GraspNet) |
 /// | `max_view_angle` | 60° | kept approaches lie within this angle of −normal |
 /// | `angles` | 12 | in-plane rotations over [0, π) (GraspNet) |
-/// | `depths` | 0.01, 0.02, 0.03, 0.04 | fingertip depth past the grasp point (GraspNet) |
+/// | `depths` | 0.01, 0.02, 0.03, 0.04, 0.05 | fingertip depth past the grasp point (GraspNet's 0.01–0.04, and 0.05: a side grasp of a 7–8 cm glass needs the fingertips past its axis to hold it on the pad faces) |
 /// | `width_margin` | 0.01 | added to the held extent (5 mm each side) |
 /// | `min_points_between` | 10 | fewer object points between the fingers: empty |
 /// | `collision_tolerance` | 0 | scene points allowed inside the gripper |
 /// | `contact_band` | 0.002 | depth of the contact patch along the closing axis |
+/// | `min_tip_distance` | 0.005 | contacts nearer the fingertips than this are tip-edge contacts, ranked last |
 /// | `mu_grid` | 0.1 … 1.0 | friction grid (GraspNet-1Billion) |
 /// | `nms_translation`, `nms_rotation` | 0.03, 30° | graspnetAPI NMS |
 /// | `top_k` | 50 | grasps kept per object after NMS |
@@ -93,6 +108,9 @@ pub struct GraspConfig {
     pub collision_tolerance: usize,
     /// Thickness of the contact patch along the closing axis, m.
     pub contact_band: f32,
+    /// Grasps with a contact nearer the fingertips than this (along the approach, m) hold the
+    /// object with the pads' tip edges: they rank after every grasp held on the pad faces.
+    pub min_tip_distance: f32,
     /// Friction coefficients tested, ascending.
     pub mu_grid: Vec<f32>,
     /// NMS translation threshold, m.
@@ -113,11 +131,12 @@ impl Default for GraspConfig {
             views: 300,
             max_view_angle: 60f32.to_radians(),
             angles: 12,
-            depths: vec![0.01, 0.02, 0.03, 0.04],
+            depths: vec![0.01, 0.02, 0.03, 0.04, 0.05],
             width_margin: 0.01,
             min_points_between: 10,
             collision_tolerance: 0,
             contact_band: 0.002,
+            min_tip_distance: 0.005,
             mu_grid: closure::MU_GRID.to_vec(),
             nms_translation: nms::NMS_TRANSLATION,
             nms_rotation: nms::NMS_ROTATION,
@@ -145,6 +164,7 @@ impl GraspConfig {
         for (what, v) in [
             ("width_margin", self.width_margin),
             ("contact_band", self.contact_band),
+            ("min_tip_distance", self.min_tip_distance),
             ("nms_translation", self.nms_translation),
             ("nms_rotation", self.nms_rotation),
         ] {
@@ -181,6 +201,9 @@ pub struct GraspScene {
     pub labels: Vec<u32>,
     /// Unit normal per point (zero for background points, which need none).
     pub normals: Vec<Vec3>,
+    /// The supporting plane `normal · p + offset = 0` (unit normal, up), when known (the desk
+    /// plane the segmentation fitted): the executed gripper must stay above it.
+    pub support: Option<(Vec3, f32)>,
 }
 
 impl GraspScene {
@@ -238,6 +261,17 @@ impl GraspScene {
         }
         Ok(s)
     }
+    /// The scene with a supporting plane `normal · p + offset = 0` (normal pointing up).
+    pub fn with_support(mut self, normal: Vec3, offset: f32) -> Result<GraspScene> {
+        if !(normal.is_finite() && offset.is_finite() && (normal.length() - 1.0).abs() < 1e-3) {
+            return Err(PipelineError::invalid(
+                "support plane",
+                format!("normal {normal} / offset {offset} is not a unit plane"),
+            ));
+        }
+        self.support = Some((normal, offset));
+        Ok(self)
+    }
     /// Indices of the points of object `id`.
     pub fn object_indices(&self, id: u32) -> Vec<usize> {
         (0..self.points.len()).filter(|&i| self.labels[i] == id).collect()
@@ -263,6 +297,9 @@ pub enum Rejection {
     NoContact,
     /// The contacts need more friction than the grid's largest μ.
     NoForceClosure,
+    /// The executed 2F-85 ([`robotiq::SweptGripper`]) hits scene points or the support plane
+    /// on its approach, or its preshape exceeds the stroke.
+    ApproachCollision,
 }
 
 /// How many candidates each rejection took.
@@ -278,6 +315,9 @@ pub struct RejectionCounts {
     pub no_contact: u64,
     /// [`Rejection::NoForceClosure`].
     pub no_force_closure: u64,
+    /// [`Rejection::ApproachCollision`] (counted among the candidates checked, in rank order).
+    #[serde(default)]
+    pub approach_collision: u64,
 }
 
 impl RejectionCounts {
@@ -288,6 +328,7 @@ impl RejectionCounts {
             Rejection::Empty => self.empty += 1,
             Rejection::NoContact => self.no_contact += 1,
             Rejection::NoForceClosure => self.no_force_closure += 1,
+            Rejection::ApproachCollision => self.approach_collision += 1,
         }
     }
     fn merge(&mut self, o: &RejectionCounts) {
@@ -296,6 +337,7 @@ impl RejectionCounts {
         self.empty += o.empty;
         self.no_contact += o.no_contact;
         self.no_force_closure += o.no_force_closure;
+        self.approach_collision += o.approach_collision;
     }
 }
 
@@ -314,7 +356,7 @@ pub struct ObjectReport {
     pub rejected: RejectionCounts,
     /// Candidates that passed every test (before NMS).
     pub feasible: u64,
-    /// Grasps kept after NMS and top-k.
+    /// Grasps kept after the executability check, NMS and top-k.
     pub kept: usize,
     /// Why the object got no grasps, when it got none.
     pub reason: Option<String>,
@@ -345,7 +387,10 @@ struct Local {
 struct Judged {
     shift_y: f32,
     width: f32,
+    mu_required: f32,
     mu_min: f32,
+    /// Distance along the approach from the contact nearer the fingertips to the tips, m.
+    tip_distance: f32,
     contacts: [Vec3; 2],
     normals_world: [Vec3; 2],
 }
@@ -432,7 +477,15 @@ fn judge(
     let to_grip = rotation.transpose();
     let mu = closure::required_friction(p1, to_grip * n1, p2, to_grip * n2).ok_or(Rejection::NoContact)?;
     let mu_min = closure::quantise_mu(mu, &cfg.mu_grid).ok_or(Rejection::NoForceClosure)?;
-    Ok(Judged { shift_y: c, width, mu_min, contacts: [p1, p2], normals_world: [n1, n2] })
+    Ok(Judged {
+        shift_y: c,
+        width,
+        mu_required: mu,
+        mu_min,
+        tip_distance: depth - p1.x.max(p2.x),
+        contacts: [p1, p2],
+        normals_world: [n1, n2],
+    })
 }
 
 /// Judges one explicit candidate: grasp point `t` (world, m), gripper→world `rotation` (columns
@@ -456,7 +509,39 @@ pub fn evaluate_candidate(
         .filter(|l| l.p.z.abs() < 0.5 * cfg.gripper.height)
         .collect();
     let j = judge(scene, &local, object_id, &rotation, depth, cfg)?;
-    Ok(finish(&j, object_id, t, rotation, depth, cfg))
+    let grasp = finish(&j, object_id, t, rotation, depth, cfg);
+    if !executable(scene, &grasp, cfg) {
+        return Err(Rejection::ApproachCollision);
+    }
+    Ok(grasp)
+}
+
+/// Whether the executed 2F-85, opened to the preshape and inflated by
+/// [`robotiq::CHECK_CLEARANCE`], passes from the pre-grasp offset to `grasp` without more than
+/// [`GraspConfig::collision_tolerance`] scene points inside it and without dipping below the
+/// scene's support plane (when known). Only the cloud is consulted, never the truth.
+pub fn executable(scene: &GraspScene, grasp: &Grasp, cfg: &GraspConfig) -> bool {
+    let Some(swept) = robotiq::SweptGripper::new(grasp.width, grasp.depth, robotiq::CHECK_CLEARANCE as f32) else {
+        return false;
+    };
+    if let Some((n, d)) = scene.support {
+        if swept.lowest_height(&grasp.rotation, grasp.translation, n, d) < 0.0 {
+            return false;
+        }
+    }
+    let r2 = swept.bounding_radius().powi(2);
+    let to_grip = grasp.rotation.transpose();
+    let mut hits = 0usize;
+    for &p in &scene.points {
+        let d = p - grasp.translation;
+        if d.length_squared() <= r2 && swept.contains(to_grip * d) {
+            hits += 1;
+            if hits > cfg.collision_tolerance {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 fn finish(j: &Judged, object_id: u32, t: Vec3, rotation: Mat3, depth: f32, cfg: &GraspConfig) -> Grasp {
@@ -476,7 +561,18 @@ fn finish(j: &Judged, object_id: u32, t: Vec3, rotation: Mat3, depth: f32, cfg: 
     }
 }
 
-/// Candidate grasps of one seed that pass every test, and the rejection tally.
+/// A grasp that passed the cloud tests, with what its rank needs.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    grasp: Grasp,
+    /// The unquantised friction its contacts need.
+    mu_required: f32,
+    /// Distance from the contact nearer the fingertips to the tips, m.
+    tip_distance: f32,
+}
+
+/// Candidate grasps of one seed that pass every test but the executability check, and the
+/// rejection tally.
 fn seed_grasps(
     scene: &GraspScene,
     own: u32,
@@ -485,7 +581,7 @@ fn seed_grasps(
     views: &[Vec3],
     near: &[u32],
     cfg: &GraspConfig,
-) -> (Vec<Grasp>, RejectionCounts, u64) {
+) -> (Vec<Candidate>, RejectionCounts, u64) {
     let g = &cfg.gripper;
     let t = scene.points[seed];
     let angles = sampling::inplane_angles(cfg.angles);
@@ -526,13 +622,68 @@ fn seed_grasps(
             for &depth in &cfg.depths {
                 count += 1;
                 match judge(scene, &local, own, &rotation, depth, cfg) {
-                    Ok(j) => out.push(finish(&j, own, t, rotation, depth, cfg)),
+                    Ok(j) => out.push(Candidate {
+                        grasp: finish(&j, own, t, rotation, depth, cfg),
+                        mu_required: j.mu_required,
+                        tip_distance: j.tip_distance,
+                    }),
                     Err(r) => rej.add(r),
                 }
             }
         }
     }
     (out, rej, count)
+}
+
+/// Width of the friction buckets the rank compares first (see [`select_executable`]).
+pub const RANK_MU_STEP: f32 = 0.05;
+
+/// The rank key of a candidate (less is better): whether a contact lies within
+/// [`GraspConfig::min_tip_distance`] of the fingertips (held by the pads' tip edges), the
+/// friction its contacts need in buckets of [`RANK_MU_STEP`] (the grasp holds on a more
+/// slippery surface), then the distance of the grasp axis (the line through the grasp point
+/// along the closing axis) from the object cloud's centroid, m (the lifted object's weight
+/// twists the pads less).
+fn rank_key(c: &Candidate, centroid: Vec3, cfg: &GraspConfig) -> (bool, u32, f32) {
+    let tip_edge = !(c.tip_distance >= cfg.min_tip_distance);
+    let bucket = (c.mu_required / RANK_MU_STEP).ceil().max(0.0) as u32;
+    let d = centroid - c.grasp.translation;
+    let axis = c.grasp.rotation.y_axis;
+    (tip_edge, bucket, (d - axis * d.dot(axis)).length())
+}
+
+/// One object's grasps in rank order ([`rank_key`], ties by candidate order): each candidate is
+/// suppressed when a kept grasp lies within the NMS thresholds (graspnetAPI's rule), else kept
+/// when it is [`executable`], until [`GraspConfig::top_k`] are kept. The same set as checking
+/// every candidate, then NMS, then top-k, without checking the candidates it would drop. Returns
+/// the kept grasps and the number found not executable.
+fn select_executable(scene: &GraspScene, cands: Vec<Candidate>, centroid: Vec3, cfg: &GraspConfig) -> (Vec<Grasp>, u64) {
+    let keys: Vec<(bool, u32, f32)> = cands.iter().map(|c| rank_key(c, centroid, cfg)).collect();
+    let mut order: Vec<usize> = (0..cands.len()).collect();
+    order.sort_by(|&i, &j| {
+        let (a, b) = (&keys[i], &keys[j]);
+        a.0.cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.total_cmp(&b.2)).then(i.cmp(&j))
+    });
+    let mut kept: Vec<Grasp> = Vec::new();
+    let mut blocked = 0u64;
+    for i in order {
+        if kept.len() >= cfg.top_k {
+            break;
+        }
+        let g = &cands[i].grasp;
+        let suppressed = kept
+            .iter()
+            .any(|k| k.translation.distance(g.translation) < cfg.nms_translation && nms::rotation_angle(k, g) < cfg.nms_rotation);
+        if suppressed {
+            continue;
+        }
+        if executable(scene, g, cfg) {
+            kept.push(*g);
+        } else {
+            blocked += 1;
+        }
+    }
+    (kept, blocked)
 }
 
 /// Predicts grasps for every object of `scene` (see the module docs). Deterministic: the result
@@ -578,7 +729,7 @@ pub fn predict(scene: &GraspScene, cfg: &GraspConfig) -> Result<GraspPrediction>
         }
         reports.push(report);
     }
-    let results: Vec<(usize, Vec<Grasp>, RejectionCounts, u64)> = jobs
+    let results: Vec<(usize, Vec<Candidate>, RejectionCounts, u64)> = jobs
         .par_iter()
         .map(|&(r, id, seed, n_out)| {
             let t = scene.points[seed];
@@ -588,22 +739,31 @@ pub fn predict(scene: &GraspScene, cfg: &GraspConfig) -> Result<GraspPrediction>
             (r, gs, rej, n)
         })
         .collect();
-    let mut per_object: Vec<Vec<Grasp>> = vec![Vec::new(); reports.len()];
+    let mut per_object: Vec<Vec<Candidate>> = vec![Vec::new(); reports.len()];
     for (r, gs, rej, n) in results {
         reports[r].candidates += n;
         reports[r].rejected.merge(&rej);
         reports[r].feasible += gs.len() as u64;
         per_object[r].extend(gs);
     }
+    let ranked: Vec<(Vec<Grasp>, u64)> = per_object
+        .into_par_iter()
+        .zip(&reports)
+        .map(|(cands, report)| {
+            let idx = scene.object_indices(report.object_id);
+            let centroid = idx.iter().map(|&i| scene.points[i]).sum::<Vec3>() / idx.len().max(1) as f32;
+            select_executable(scene, cands, centroid, cfg)
+        })
+        .collect();
     let mut grasps = Vec::new();
-    for (report, gs) in reports.iter_mut().zip(per_object) {
-        let kept = nms::nms(&gs, cfg.nms_translation, cfg.nms_rotation, cfg.top_k);
+    for (report, (kept, blocked)) in reports.iter_mut().zip(ranked) {
+        report.rejected.approach_collision += blocked;
         report.kept = kept.len();
         if kept.is_empty() && report.reason.is_none() {
             let r = &report.rejected;
             report.reason = Some(format!(
-                "all {} candidates rejected (too wide {}, collision {}, empty {}, no contact {}, no force closure {})",
-                report.candidates, r.too_wide, r.collision, r.empty, r.no_contact, r.no_force_closure
+                "all {} candidates rejected (too wide {}, collision {}, empty {}, no contact {}, no force closure {}, approach collision {})",
+                report.candidates, r.too_wide, r.collision, r.empty, r.no_contact, r.no_force_closure, r.approach_collision
             ));
         }
         grasps.extend(kept);
