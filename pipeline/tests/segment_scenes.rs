@@ -172,3 +172,28 @@ fn bad_inputs_give_typed_results() {
     };
     assert!(matches!(estimate_pose(&tiny, &seg.plane, &PoseConfig::default()), Err(PipelineError::TooFewPoints { .. })));
 }
+
+#[test]
+fn an_object_seen_only_from_above_stands_in_its_shadow() {
+    // A top-down camera sees a box's lid 8 cm above the desk and no walls; under the lid the
+    // desk is hidden. The lid is an object; the same lid over visible desk (fog) is dropped.
+    let mut spec = SceneSpec::load("tiny").unwrap();
+    spec.objects.clear();
+    let scene = spec.resolve().unwrap();
+    let synth = synthesize(&scene, &SynthConfig { desk_half: Vec2::new(0.15, 0.1), ..Default::default() }, &|_, _, _| true);
+    let (lo, hi) = (Vec2::new(-0.03, -0.02), Vec2::new(0.03, 0.02));
+    let under = |p: Vec3| p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y;
+    let lid: Vec<Vec3> =
+        (0..=60).flat_map(|i| (0..=40).map(move |j| Vec3::new(lo.x + 0.001 * i as f32, lo.y + 0.001 * j as f32, 0.08))).collect();
+    let cfg = SegmentConfig::default();
+    let mut shadowed = pipeline::PointCloud::from_points(synth.cloud.points.iter().copied().filter(|p| !under(*p)).collect());
+    shadowed.points.extend(&lid);
+    let seg = segment_scene(&shadowed, &cfg).unwrap();
+    assert_eq!(seg.segments.len(), 1, "dropped: {:?}", seg.dropped);
+    assert_eq!(seg.segments[0].indices.len(), lid.len());
+    let mut fog = synth.cloud.clone();
+    fog.points.extend(&lid);
+    let seg = segment_scene(&fog, &cfg).unwrap();
+    assert!(seg.segments.is_empty());
+    assert!(seg.dropped.iter().any(|d| d.reason == DropReason::NoDeskContact && d.points == lid.len()), "{:?}", seg.dropped);
+}

@@ -19,8 +19,12 @@
 //!    (a cup's inner and outer wall) or when their shared boundary is convex (a box's faces,
 //!    LCCP's criterion with the oriented normals); otherwise they stay apart: two objects
 //!    touching each other, split where the surface turns concave.
-//! 5. Objects that do not touch P_desk (floaters) or have fewer than `min_segment_points`
-//!    points (noise) are dropped and reported.
+//! 5. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
+//!    are dropped and reported, except that an object whose footprint lies over desk the cloud
+//!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
+//!    hold desk points) stands on the desk in its own occlusion shadow: a box or can seen only from
+//!    above by a top-down camera. A floater in front of desk the cloud does show (NeRF fog) is
+//!    still dropped.
 pub mod plane;
 pub mod region;
 
@@ -60,7 +64,13 @@ pub struct SegmentConfig {
     pub contact_height: f32,
     /// Objects with fewer points are dropped as noise (default 150).
     pub min_segment_points: usize,
+    /// An object that does not touch P_desk is kept when at most this share of its
+    /// footprint's cells hold desk points (its shadow hides the desk; default 0.2).
+    pub max_desk_under: f32,
 }
+
+/// Cell size of the footprint grid that decides whether the desk under an object is observed, m.
+pub const SHADOW_CELL: f32 = 0.01;
 
 impl Default for SegmentConfig {
     fn default() -> Self {
@@ -75,6 +85,7 @@ impl Default for SegmentConfig {
             min_links: 3,
             contact_height: 0.02,
             min_segment_points: 150,
+            max_desk_under: 0.2,
         }
     }
 }
@@ -235,10 +246,26 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         labels: &labels,
         config,
     });
+    let cell = |f: Vec2| ((f.x / SHADOW_CELL).floor() as i64, (f.y / SHADOW_CELL).floor() as i64);
+    let desk_cells: std::collections::HashSet<(i64, i64)> =
+        out.desk_indices.iter().map(|&i| cell(out.plane.footprint(cloud.points[i]))).collect();
+    // Whether the desk under a cluster's footprint is hidden: judged on the footprint's interior
+    // cells (all four neighbours in the footprint too), since its edge cells also cover the desk
+    // beside it; on all of its cells when it has no interior.
+    let over_hidden_desk = |members: &[usize]| {
+        let cells: std::collections::HashSet<(i64, i64)> = members.iter().map(|&i| cell(footprint[i])).collect();
+        let interior: Vec<&(i64, i64)> = cells
+            .iter()
+            .filter(|(x, y)| [(x - 1, *y), (x + 1, *y), (*x, y - 1), (*x, y + 1)].iter().all(|c| cells.contains(c)))
+            .collect();
+        let judged: Vec<&(i64, i64)> = if interior.is_empty() { cells.iter().collect() } else { interior };
+        let seen = judged.iter().filter(|c| desk_cells.contains(c)).count();
+        seen as f32 <= config.max_desk_under * judged.len() as f32
+    };
     let mut kept: Vec<Vec<usize>> = Vec::new();
     for members in objects {
         let lowest = members.iter().map(|&i| heights[i]).fold(f32::INFINITY, f32::min);
-        let reason = if lowest > config.contact_height {
+        let reason = if lowest > config.contact_height && !over_hidden_desk(&members) {
             Some(DropReason::NoDeskContact)
         } else if members.len() < config.min_segment_points {
             Some(DropReason::TooSmall)
