@@ -236,9 +236,15 @@ impl BenchConfig {
         if self.methods.is_empty() {
             bail!("`methods` is empty");
         }
+        let mut scenes_seen = std::collections::HashSet::new();
         for (i, s) in self.scenes.iter().enumerate() {
             if s.seeds.is_empty() {
                 bail!("`scenes[{i}].seeds` is empty");
+            }
+            for &seed in &s.seeds {
+                if !scenes_seen.insert((s.preset.clone(), seed)) {
+                    bail!("`scenes[{i}]`: preset {:?} with seed {seed} is listed twice (it would be counted twice)", s.preset);
+                }
             }
             for &seed in &s.seeds {
                 let spec = self.scene_spec(&s.preset, seed).with_context(|| format!("`scenes[{i}].preset` = {:?}", s.preset))?;
@@ -263,7 +269,12 @@ impl BenchConfig {
         }
         if let Some(m) = &n.model {
             serde_json::from_value::<pipeline::nerf::NerfConfig>(m.clone())
-                .context("`nerf.model` is not a NeRF configuration")?;
+                .context("`nerf.model` is not a NeRF configuration")?
+                .validate()
+                .context("`nerf.model`")?;
+        }
+        if n.holdout_every == 1 {
+            bail!("`nerf.holdout_every` = 1 would hold out every view: use 0 (none held out) or at least 2");
         }
         if n.steps == Some(0) {
             bail!("`nerf.steps` must be at least 1");

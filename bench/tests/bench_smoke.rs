@@ -132,6 +132,21 @@ fn bad_configs_are_named_errors_before_any_work() {
             "name = \"x\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[nerf]\nbudget_s = -1\n",
             "nerf.budget_s",
         ),
+        (
+            "seeds",
+            "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [7, 7]\n",
+            "seed 7 is listed twice",
+        ),
+        (
+            "holdout",
+            "name = \"x\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[nerf]\nholdout_every = 1\n",
+            "nerf.holdout_every",
+        ),
+        (
+            "model",
+            "name = \"x\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[nerf.model]\ncolor_hidden = 0\n",
+            "color_hidden",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = base.join(format!("{name}.toml"));
