@@ -7,7 +7,7 @@
 //! cloud; for each seed the approach directions of [`GraspConfig::views`] Fibonacci views that point
 //! against the seed's outward normal within [`GraspConfig::max_view_angle`] (GraspNet: 300 views);
 //! [`GraspConfig::angles`] in-plane rotations over [0, π) (GraspNet: 12) and the depths
-//! [`GraspConfig::depths`] (GraspNet: 0.01 … 0.04 m). The grasp point is the seed, then shifted
+//! [`GraspConfig::depths`] (GraspNet: 0.01 … 0.04 m; here also 0.05). The grasp point is the seed, then shifted
 //! along the closing axis to the middle of what the fingers hold (the 2F-85 closes symmetrically).
 //!
 //! # Width
@@ -38,7 +38,7 @@
 //! reports it; it saturates (a third of the truth grasps score exactly 1.0), so it does not rank.
 //!
 //! # Rank, executability and output
-//! Per object, the candidates are ranked ([`rank_key`]): grasps held on the pad faces before
+//! Per object, the candidates are ranked (`rank_key`): grasps held on the pad faces before
 //! those held at the pads' tip edges (a contact within [`GraspConfig::min_tip_distance`] of the
 //! fingertips: in the twin, round glassware held so slipped out in 13 of 13 trials, the edge
 //! tilting the contact normal 40° off the closing axis; README § Twin), then by the unquantised
