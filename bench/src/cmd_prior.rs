@@ -1,7 +1,7 @@
 //! `glassgrasp prior`: train the shape prior from a TOML config, and evaluate a prior on
 //! synthetic partial mugs (in-distribution and held-out), against the partial input and the
 //! mean shape.
-use anyhow::Context;
+use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, synthetic_observation};
 use pipeline::complete::shapes::PriorShape;
@@ -28,6 +28,9 @@ enum PriorCommand {
         /// Output prior file (default: the config's path with extension `.prior`).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Replace an existing prior file (the shipped `priors/mug.prior` is one).
+        #[arg(long)]
+        force: bool,
     },
     /// Complete synthetic partial objects and report Chamfer distances and F-scores.
     Eval {
@@ -61,7 +64,7 @@ enum PriorCommand {
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
-        PriorCommand::Train { config, out } => train(&config, out),
+        PriorCommand::Train { config, out, force } => train(&config, out, force),
         PriorCommand::Eval { prior, count, removed, seed, family, points, noise, json } => {
             let view = PartialViewConfig { removed_fraction: removed, points, noise_std: noise, ..Default::default() };
             eval(&prior, count, &view, seed, &family, json.as_deref())
@@ -69,11 +72,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-fn train(config_path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+fn train(config_path: &Path, out: Option<PathBuf>, force: bool) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(config_path).with_context(|| format!("reading {}", config_path.display()))?;
     let config: PriorConfig = toml::from_str(&text).with_context(|| format!("parsing {}", config_path.display()))?;
     config.validate().with_context(|| format!("checking {}", config_path.display()))?;
     let out = out.unwrap_or_else(|| config_path.with_extension("prior"));
+    // Checked before minutes of training: never replace a prior (the shipped one is checksummed)
+    // without being asked, and never train for a folder that cannot take the file.
+    if out.exists() && !force {
+        bail!("{} exists (a trained prior); give --force to replace it, or another --out", out.display());
+    }
+    let folder = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let probe = folder.join(format!(".prior-train-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").with_context(|| format!("the output folder {} is not writable", folder.display()))?;
+    std::fs::remove_file(&probe).ok();
     let t0 = Instant::now();
     eprintln!(
         "sampling {} shapes ({:?}) × {} SDF samples …",
