@@ -417,6 +417,12 @@ impl Twin {
             data.qpos_mut()[self.finger_qpos[k]] = 0.5 * closure;
         }
         data.forward();
+        self.first_robot_contact(data, arm_only, TRANSIT_CLEARANCE)
+    }
+
+    /// What (`desk` or `object_<id>`) the first of `data`'s contacts closer than `distance` (m)
+    /// joins to the robot: the arm links only (`arm_only`), or the arm and the gripper.
+    fn first_robot_contact(&self, data: &MjData<&MjModel>, arm_only: bool, distance: f64) -> Option<String> {
         data.contact().iter().find_map(|c| {
             let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
             let robot =
@@ -428,7 +434,7 @@ impl Twin {
             } else {
                 return None;
             };
-            (c.dist < TRANSIT_CLEARANCE).then(|| self.owner_name(other)).flatten()
+            (c.dist < distance).then(|| self.owner_name(other)).flatten()
         })
     }
 
@@ -594,19 +600,7 @@ impl Twin {
         data.forward();
         if plan.is_none() {
             // Floating: a gripper spawned inside an object or the desk is never simulated.
-            let spawn_hit = data.contact().iter().find_map(|c| {
-                let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
-                let robot = |gi: usize| matches!(self.owner[gi], Owner::Robot | Owner::Pad(_));
-                let other = if robot(a) {
-                    b
-                } else if robot(b) {
-                    a
-                } else {
-                    return None;
-                };
-                (c.dist < 0.0).then(|| self.owner_name(other)).flatten()
-            });
-            if let Some(hit) = spawn_hit {
+            if let Some(hit) = self.first_robot_contact(data, false, 0.0) {
                 result.outcome = Outcome::TransitCollision;
                 result.collided_with = Some(hit);
                 return Ok((result, None));
