@@ -116,8 +116,12 @@ fn key(p: Vec3) -> [u32; 3] {
     [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
 }
 
-/// Object clouds listed by `segmentation.json`, ids as written there.
-fn read_segments(dir: &Path) -> anyhow::Result<Vec<(u32, PointCloud)>> {
+/// A segmentation folder's object clouds (ids as `segmentation.json` writes them) and its desk
+/// plane (`normal`, `offset`), when it has one.
+type SegmentsAndPlane = (Vec<(u32, PointCloud)>, Option<(Vec3, f32)>);
+
+/// Reads a segmentation folder's `segmentation.json` and the object clouds it lists.
+fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
     let path = dir.join("segmentation.json");
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
@@ -137,21 +141,12 @@ fn read_segments(dir: &Path) -> anyhow::Result<Vec<(u32, PointCloud)>> {
             .with_context(|| format!("{}: segments[{i}] id {id} out of range", path.display()))?;
         out.push((id, read_ply(&dir.join(ply))?));
     }
-    Ok(out)
-}
-
-/// The desk plane (`normal`, `offset`) of a segmentation folder's `segmentation.json`, if it
-/// has one.
-fn read_support(dir: &Path) -> anyhow::Result<Option<(Vec3, f32)>> {
-    let path = dir.join("segmentation.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let Some(plane) = json.get("plane").filter(|p| !p.is_null()) else { return Ok(None) };
+    let Some(plane) = json.get("plane").filter(|p| !p.is_null()) else { return Ok((out, None)) };
     let normal: [f32; 3] = serde_json::from_value(plane["normal"].clone())
         .with_context(|| format!("{}: plane.normal is not three numbers", path.display()))?;
     let offset: f32 = serde_json::from_value(plane["offset"].clone())
         .with_context(|| format!("{}: plane.offset is not a number", path.display()))?;
-    Ok(Some((Vec3::from_array(normal), offset)))
+    Ok((out, Some((Vec3::from_array(normal), offset))))
 }
 
 /// Runs the subcommand.
@@ -167,6 +162,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.validate()?;
     let t_read = Instant::now();
     let mut truth_name = args.truth.clone();
+    // The desk plane the gripper must stay above: the segmentation's fit, or in --sample mode
+    // the plane the sampled desk lies in (z = 0).
+    let mut support = None;
     let (objects, background) = if let Some(spec) = &args.sample {
         let scene = load_scene(spec)?;
         let (objects, desk) = sample_truth(&scene, args.points_per_object, args.seed);
@@ -177,12 +175,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         write_ply(&args.out.join("cloud.ply"), &all, PlyEncoding::BinaryLittleEndian)?;
         truth_name.get_or_insert_with(|| spec.clone());
+        support = Some((Vec3::Z, 0.0));
         (objects, desk)
     } else {
         let Some(cloud_path) = &args.cloud else { bail!("give --cloud with --segments or --objects, or --sample") };
         let cloud = read_ply(cloud_path)?;
         let objects = if let Some(dir) = &args.segments {
-            read_segments(dir)?
+            let (objects, plane) = read_segments(dir)?;
+            support = plane;
+            objects
         } else if !args.objects.is_empty() {
             args.objects.iter().enumerate().map(|(i, p)| Ok((i as u32, read_ply(p)?))).collect::<anyhow::Result<Vec<_>>>()?
         } else {
@@ -195,13 +196,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let read_s = t_read.elapsed().as_secs_f64();
     let refs: Vec<(u32, &PointCloud)> = objects.iter().map(|(id, c)| (*id, c)).collect();
     let mut scene = GraspScene::new(&refs, &background)?;
-    // The desk plane the gripper must stay above: the segmentation's fit, or in --sample mode
-    // the plane the sampled desk lies in (z = 0).
-    let support = match (&args.sample, &args.segments) {
-        (Some(_), _) => Some((Vec3::Z, 0.0)),
-        (None, Some(dir)) => read_support(dir)?,
-        (None, None) => None,
-    };
     if let Some((n, d)) = support {
         scene = scene.with_support(n, d)?;
     }
