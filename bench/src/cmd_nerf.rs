@@ -19,7 +19,7 @@ enum Sub {
     Train(TrainArgs),
     /// Render and score the held-out views of a data set with a trained model.
     Eval(EvalArgs),
-    /// Threshold the model's density on a grid into a binary PLY with colours.
+    /// The point cloud of a trained model (σ on a grid, or per-ray first crossings) as a binary PLY with colours.
     Cloud(CloudArgs),
 }
 
@@ -105,6 +105,28 @@ struct CloudArgs {
     /// Weight of a "high-weight" sample for --visible.
     #[arg(long, default_value_t = 0.5)]
     first_hit_weight: f32,
+    /// How the cloud is taken: `grid` (σ above the threshold on a regular grid) or `rays`
+    /// (Dex-NeRF: each training ray's first sample above σ, kept where other views agree).
+    #[arg(long, value_enum, default_value_t = Extraction::Grid)]
+    extraction: Extraction,
+    /// `rays`: the training views are cast at 1/this of their resolution.
+    #[arg(long, default_value_t = 2)]
+    ray_downscale: u32,
+    /// `rays`: views (its own included) that must see a surface at a point.
+    #[arg(long, default_value_t = 2)]
+    min_views: usize,
+    /// `rays`: depth agreement of the multi-view test, m.
+    #[arg(long, default_value_t = 0.005)]
+    tolerance: f32,
+}
+
+/// How `nerf cloud` takes its points.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Extraction {
+    /// σ above the threshold on a regular grid over the scene bound.
+    Grid,
+    /// Each training ray's first sample with σ above the threshold, fused over the views.
+    Rays,
 }
 
 /// Runs the subcommand.
@@ -205,12 +227,14 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         bail!("--budget-s must be positive");
     }
     println!(
-        "{} views ({} training, {} held out), bound {:?}..{:?} m, step {:.2} mm, {} hash parameters, {} threads",
+        "{} views ({} training, {} held out), scene bound {:.3?}..{:.3?} m, model bound {:.3?}..{:.3?} m, step {:.2} mm, {} hash parameters, {} threads",
         data.views.len(),
         train_views.len(),
         held_out.len(),
-        data.bound.min,
-        data.bound.max,
+        trainer.model.region.min.to_array(),
+        trainer.model.region.max.to_array(),
+        trainer.model.bound.min.to_array(),
+        trainer.model.bound.max.to_array(),
         1e3 * trainer.model.step_size(),
         trainer.model.encoding.params.len(),
         rayon::current_num_threads()
@@ -364,6 +388,23 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
         anyhow::bail!("--out `{}`: with {} thresholds it must contain `{{sigma}}`", a.out, a.sigma.len());
     }
     let trainer = checkpoint::load(&a.model)?;
+    if a.extraction == Extraction::Rays {
+        let t = Instant::now();
+        for sigma in &a.sigma {
+            let cfg = nerf::RayCloudConfig {
+                sigma: *sigma,
+                downscale: a.ray_downscale,
+                min_views: a.min_views,
+                tolerance: a.tolerance,
+            };
+            let cloud = nerf::ray_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &cfg)?;
+            let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
+            pipeline::cloud::write_ply(&out, &cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
+            println!("{} points where a training ray first crosses σ = {sigma} /m; wrote {}", cloud.len(), out.display());
+        }
+        println!("{} cloud(s) in {:.1} s", a.sigma.len(), t.elapsed().as_secs_f64());
+        return Ok(());
+    }
     let cfg = DensityCloudConfig {
         resolution: a.resolution,
         visible_only: a.visible,

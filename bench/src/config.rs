@@ -90,12 +90,15 @@ pub struct NerfBudget {
     pub budget_s: f64,
     /// Hold out every k-th panoramic view for the PSNR/SSIM/depth figures.
     pub holdout_every: usize,
-    /// Density threshold of the cloud the pipeline uses, 1/m.
+    /// How the pipeline's cloud is taken from the model (`nerf cloud --extraction`).
+    pub extraction: CloudExtraction,
+    /// Density threshold of the cloud the pipeline uses, 1/m (on the grid, or the σ a training
+    /// ray must cross under `extraction = "rays"`).
     pub sigma: f32,
     /// Grid cells along the longest axis of the scene bound for the cloud.
     pub resolution: usize,
-    /// Further thresholds (1/m) whose clouds are scored for the completeness-vs-σ plot (no
-    /// grasping); empty: none.
+    /// Further thresholds (1/m) whose clouds, by both extractions, are scored for the
+    /// completeness-vs-σ plot (no grasping); empty: none.
     pub sigma_sweep: Vec<f32>,
     /// `[nerf.model]`: fields of the NeRF's model and training configuration
     /// (`pipeline::nerf::NerfConfig`, e.g. `target_samples_per_step`, `encoding.log2_table_size`);
@@ -108,10 +111,34 @@ impl Default for NerfBudget {
             steps: None,
             budget_s: 240.0,
             holdout_every: 8,
+            extraction: CloudExtraction::Grid,
             sigma: 10.0,
             resolution: 256,
             sigma_sweep: Vec::new(),
             model: None,
+        }
+    }
+}
+
+/// How the NeRF's point cloud is taken (`glassgrasp nerf cloud --extraction`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CloudExtraction {
+    /// σ above the threshold on a regular grid over the scene bound, in front of some training
+    /// camera's first high-weight sample.
+    #[default]
+    Grid,
+    /// Dex-NeRF: each training ray's first sample above σ (half resolution), kept where a second
+    /// view sees a surface within 5 mm.
+    Rays,
+}
+
+impl CloudExtraction {
+    /// The value of `nerf cloud --extraction`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CloudExtraction::Grid => "grid",
+            CloudExtraction::Rays => "rays",
         }
     }
 }

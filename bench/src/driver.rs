@@ -17,7 +17,7 @@
 //! segments to the instance ids of the objects they cover, so the grasp and twin stages can be
 //! scored per object); the pipeline stages never see it.
 use crate::cache;
-use crate::config::{BenchConfig, Method};
+use crate::config::{BenchConfig, CloudExtraction, Method};
 use crate::grasp_eval::GraspEval;
 use crate::metrics;
 use crate::results::{
@@ -278,6 +278,8 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             "--resolution",
             &n.resolution.to_string(),
             "--visible",
+            "--extraction",
+            n.extraction.name(),
             "--out",
             "{dir}/cloud.ply",
         ]);
@@ -372,50 +374,58 @@ fn attribute(points: &[Vec3], surfaces: &[Vec<Vec3>]) -> anyhow::Result<Vec<Opti
     Ok(labels)
 }
 
-/// Density clouds at the sweep's thresholds and the glass objects' completeness at 5 mm.
+/// Clouds by both extractions at the sweep's thresholds and the glass objects' completeness and
+/// accuracy at 5 mm.
 fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::Result<Vec<SigmaPoint>> {
     let n = job.config.nerf.clone();
     let model = path_arg(&job.dir.join("nerf/train/model.ggnerf"))?;
     let sigmas: Vec<String> = n.sigma_sweep.iter().map(|s| s.to_string()).collect();
-    job.stage("nerf_sweep", &format!("{nerf_key}|{}|{}", sigmas.join(","), n.resolution), |dir| {
-        // One call: the grid is queried and the visibility images rendered once for every σ.
-        let out = path_arg(&dir.join("sigma_{sigma}.ply"))?;
-        crate::run_cli(&args(&[
-            "nerf",
-            "cloud",
-            "--model",
-            &model,
-            "--sigma",
-            &sigmas.join(","),
-            "--resolution",
-            &n.resolution.to_string(),
-            "--visible",
-            "--out",
-            &out,
-        ]))?;
+    job.stage("nerf_sweep", &format!("{nerf_key}|{}|{}|grid,rays", sigmas.join(","), n.resolution), |dir| {
+        // One call per extraction: the grid is queried and the visibility images rendered once
+        // for every σ.
+        for e in [CloudExtraction::Grid, CloudExtraction::Rays] {
+            let out = path_arg(&dir.join(format!("{}_sigma_{{sigma}}.ply", e.name())))?;
+            crate::run_cli(&args(&[
+                "nerf",
+                "cloud",
+                "--model",
+                &model,
+                "--sigma",
+                &sigmas.join(","),
+                "--resolution",
+                &n.resolution.to_string(),
+                "--visible",
+                "--extraction",
+                e.name(),
+                "--out",
+                &out,
+            ]))?;
+        }
         Ok(())
     })?;
     let surfaces = reference_surfaces(scene);
     let mut points = Vec::new();
-    for (s, name) in n.sigma_sweep.iter().zip(&sigmas) {
-        let raw = read_ply(&job.dir.join(format!("nerf_sweep/sigma_{name}.ply")))?;
-        // Scored as the methods' clouds are: after the same voxel down-sampling.
-        let voxel = job.config.cloud.voxel_m;
-        let cloud = if voxel > 0.0 { raw.voxel_down_sample(voxel)?.0 } else { raw };
-        let labels = attribute(&cloud.points, &surfaces)?;
-        let mut per_kind: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-        for (i, o) in scene.objects.iter().enumerate() {
-            if !o.is_transparent() {
-                continue;
+    for e in [CloudExtraction::Grid, CloudExtraction::Rays] {
+        for (s, name) in n.sigma_sweep.iter().zip(&sigmas) {
+            let raw = read_ply(&job.dir.join(format!("nerf_sweep/{}_sigma_{name}.ply", e.name())))?;
+            // Scored as the methods' clouds are: after the same voxel down-sampling.
+            let voxel = job.config.cloud.voxel_m;
+            let cloud = if voxel > 0.0 { raw.voxel_down_sample(voxel)?.0 } else { raw };
+            let labels = attribute(&cloud.points, &surfaces)?;
+            let mut per_kind: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+            for (i, o) in scene.objects.iter().enumerate() {
+                if !o.is_transparent() {
+                    continue;
+                }
+                let mine: Vec<Vec3> = cloud.points.iter().zip(&labels).filter(|(_, l)| **l == Some(i)).map(|(p, _)| *p).collect();
+                let m = metrics::reconstruction(&mine, &surfaces[i])?;
+                per_kind.entry(o.shape.kind().to_string()).or_default().push((m.completeness[1], m.accuracy[1]));
             }
-            let mine: Vec<Vec3> = cloud.points.iter().zip(&labels).filter(|(_, l)| **l == Some(i)).map(|(p, _)| *p).collect();
-            let m = metrics::reconstruction(&mine, &surfaces[i])?;
-            per_kind.entry(o.shape.kind().to_string()).or_default().push((m.completeness[1], m.accuracy[1]));
+            let mean = |v: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
+            let completeness_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.0))).collect();
+            let accuracy_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.1))).collect();
+            points.push(SigmaPoint { extraction: e, sigma: *s, points: cloud.len(), completeness_5mm, accuracy_5mm });
         }
-        let mean = |v: &[(f64, f64)], f: fn(&(f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / v.len() as f64;
-        let completeness_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.0))).collect();
-        let accuracy_5mm = per_kind.iter().map(|(k, v)| (k.clone(), mean(v, |x| x.1))).collect();
-        points.push(SigmaPoint { sigma: *s, points: cloud.len(), completeness_5mm, accuracy_5mm });
     }
     Ok(points)
 }

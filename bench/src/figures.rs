@@ -253,13 +253,14 @@ pub fn success_svg(r: &Results) -> String {
 }
 
 /// Line chart (SVG) of the NeRF cloud's glass completeness at 5 mm against σ (log axis), one
-/// line per glass kind, averaged over scenes. None when no scene has a sweep.
+/// line per glass kind and extraction, averaged over scenes. None when no scene has a sweep.
 pub fn sigma_svg(r: &Results) -> Option<String> {
     let mut curves: BTreeMap<String, BTreeMap<u32, (f64, usize)>> = BTreeMap::new();
     for s in &r.scenes {
         for p in &s.sigma_sweep {
             for (kind, c) in &p.completeness_5mm {
-                let e = curves.entry(kind.clone()).or_default().entry(p.sigma.to_bits()).or_insert((0.0, 0));
+                let line = format!("{kind} ({})", p.extraction.name());
+                let e = curves.entry(line).or_default().entry(p.sigma.to_bits()).or_insert((0.0, 0));
                 e.0 += c;
                 e.1 += 1;
             }

@@ -27,12 +27,12 @@ fn num(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |x| format!("{x:.digits$}"))
 }
 
-/// The σ sweep per (σ, glass kind), completeness and accuracy averaged over scenes.
+/// The σ sweep per (extraction, σ, glass kind), completeness and accuracy averaged over scenes.
 fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
-    let mut sums: BTreeMap<(u32, String), (f64, f64, usize, usize)> = BTreeMap::new();
+    let mut sums: BTreeMap<(crate::config::CloudExtraction, u32, String), (f64, f64, usize, usize)> = BTreeMap::new();
     for p in r.scenes.iter().flat_map(|s| &s.sigma_sweep) {
         for (kind, c) in &p.completeness_5mm {
-            let e = sums.entry((p.sigma.to_bits(), kind.clone())).or_default();
+            let e = sums.entry((p.extraction, p.sigma.to_bits(), kind.clone())).or_default();
             e.0 += c;
             e.2 += 1;
             if let Some(a) = p.accuracy_5mm.get(kind) {
@@ -41,15 +41,15 @@ fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
             }
         }
     }
-    let mut rows: Vec<(f32, Vec<String>)> = sums
+    let mut rows: Vec<((crate::config::CloudExtraction, f32), Vec<String>)> = sums
         .into_iter()
-        .map(|((bits, kind), (c, a, nc, na))| {
+        .map(|((extraction, bits, kind), (c, a, nc, na))| {
             let sigma = f32::from_bits(bits);
             let acc = (na > 0).then(|| a / na as f64);
-            (sigma, vec![format!("{sigma}"), kind, pct(Some(c / nc as f64)), pct(acc)])
+            ((extraction, sigma), vec![extraction.name().into(), format!("{sigma}"), kind, pct(Some(c / nc as f64)), pct(acc)])
         })
         .collect();
-    rows.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1[1].cmp(&b.1[1])));
+    rows.sort_by(|a, b| a.0.0.cmp(&b.0.0).then(a.0.1.total_cmp(&b.0.1)).then_with(|| a.1[2].cmp(&b.1[2])));
     rows.into_iter().map(|(_, r)| r).collect()
 }
 
@@ -197,7 +197,8 @@ fn blocks(r: &Results) -> Vec<Block> {
             PathBuf::from("figures/sigma.svg"),
         )]));
         b.push(Block::Table {
-            head: ["σ (1/m)", "kind", "comp@5mm", "acc@5mm"].map(String::from).to_vec(), rows: sweep_rows(r)
+            head: ["extraction", "σ (1/m)", "kind", "comp@5mm", "acc@5mm"].map(String::from).to_vec(),
+            rows: sweep_rows(r),
         });
     }
 

@@ -98,6 +98,9 @@ pub struct NerfViews {
 /// One point of the completeness-vs-σ curve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SigmaPoint {
+    /// How the cloud was taken (absent in results before the per-ray cloud: the grid).
+    #[serde(default)]
+    pub extraction: crate::config::CloudExtraction,
     /// Density threshold, 1/m.
     pub sigma: f32,
     /// Points in the cloud.

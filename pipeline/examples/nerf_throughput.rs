@@ -13,7 +13,7 @@ fn main() {
     let n = args.next().unwrap_or(1 << 14);
     let batches = args.next().unwrap_or(40);
     let bound = Aabb { min: Vec3::new(-0.28, -0.23, -0.02), max: Vec3::new(0.28, 0.26, 0.2) };
-    let model = NerfModel::new(NerfConfig::default(), bound);
+    let model = NerfModel::new(NerfConfig::default(), bound, &[]);
     // Samples along rays, as the trainer produces them: runs of 3 mm steps.
     let u = |k: u64, d: u64| scenes::rng::uniform(5, &[k, d]);
     let mut points = Vec::with_capacity(n);

@@ -110,7 +110,7 @@ pub fn load(path: &Path) -> Result<Trainer> {
         return Err(bad("header: `cameras` and `train_views` differ in length".into()));
     }
     header.config.validate().map_err(|e| bad(format!("header: {e}")))?;
-    let model = NerfModel::new(header.config.clone(), header.bound);
+    let model = NerfModel::new(header.config.clone(), header.bound, &header.cameras);
     let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
     let mut trainer = Trainer::from_parts(model, grid, header.step, header.train_views, header.cameras);
     trainer.rays_per_step = header.rays_per_step.max(1);

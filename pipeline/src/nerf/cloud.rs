@@ -2,7 +2,7 @@
 //! threshold kept (the paper's idea: glass has a small but non-zero density), optionally only
 //! those in front of some training camera's first high-weight sample (which drops density hidden
 //! inside or behind opaque surfaces), coloured by the colour network.
-use super::data::linear_from_srgb;
+use super::data::{Aabb, linear_from_srgb};
 use super::model::NerfModel;
 use super::occupancy::OccupancyGrid;
 use super::render::{Ray, render_rays};
@@ -53,15 +53,7 @@ struct FirstHit {
 }
 
 fn first_hits(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, cfg: &DensityCloudConfig) -> FirstHit {
-    let s = cfg.visibility_downscale.max(1);
-    let mut cam = camera.clone();
-    cam.width = (camera.width / s).max(1);
-    cam.height = (camera.height / s).max(1);
-    let (sx, sy) = (cam.width as f32 / camera.width as f32, cam.height as f32 / camera.height as f32);
-    cam.fx *= sx;
-    cam.cx *= sx;
-    cam.fy *= sy;
-    cam.cy *= sy;
+    let cam = downscaled(camera, cfg.visibility_downscale.max(1));
     let forward = cam.world_from_camera.transform_vector(Vec3::Z);
     let rays: Vec<Ray> = (0..cam.width * cam.height)
         .map(|i| Ray::through_pixel(&cam, Vec2::new((i % cam.width) as f32 + 0.5, (i / cam.width) as f32 + 0.5)))
@@ -175,4 +167,242 @@ fn point_colors(model: &NerfModel, points: &[Vec3], cameras: &[Camera]) -> Vec<V
         );
     }
     colors
+}
+
+/// Settings of the per-ray cloud ([`ray_cloud`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RayCloudConfig {
+    /// A ray's surface is its first sample with σ above this, 1/m (Dex-NeRF's threshold idea).
+    pub sigma: f32,
+    /// The training views are cast at 1/this of their resolution.
+    pub downscale: u32,
+    /// A point is kept when at least this many views (its own included) see a surface within
+    /// `tolerance` of it.
+    pub min_views: usize,
+    /// Depth agreement of the multi-view test, m (along the other view's optical axis).
+    pub tolerance: f32,
+}
+
+impl Default for RayCloudConfig {
+    fn default() -> Self {
+        RayCloudConfig { sigma: 30.0, downscale: 2, min_views: 2, tolerance: 0.005 }
+    }
+}
+
+impl RayCloudConfig {
+    /// Checks every field; names the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.sigma.is_finite() && self.sigma > 0.0) {
+            return Err(PipelineError::invalid("ray cloud sigma", format!("{}: must be a positive number", self.sigma)));
+        }
+        if !(1..=64).contains(&self.downscale) {
+            return Err(PipelineError::invalid("ray cloud downscale", format!("{}: must be in 1..=64", self.downscale)));
+        }
+        if self.min_views == 0 {
+            return Err(PipelineError::invalid("ray cloud min_views", "0: must be at least 1"));
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(PipelineError::invalid("ray cloud tolerance", format!("{}: must be a positive length", self.tolerance)));
+        }
+        Ok(())
+    }
+}
+
+/// `camera` with its image shrunk by `factor` (intrinsics scaled; the same field of view).
+fn downscaled(camera: &Camera, factor: u32) -> Camera {
+    let mut cam = camera.clone();
+    cam.width = (camera.width / factor).max(1);
+    cam.height = (camera.height / factor).max(1);
+    let (sx, sy) = (cam.width as f32 / camera.width as f32, cam.height as f32 / camera.height as f32);
+    cam.fx *= sx;
+    cam.cx *= sx;
+    cam.fy *= sy;
+    cam.cy *= sy;
+    cam
+}
+
+/// Ray parameter (m) of each ray's first sample with σ above `sigma` inside the model's bound,
+/// marched through the occupancy grid at the model's step with the same half-step offset as
+/// [`render_rays`]; `None` where no sample reaches it.
+pub fn first_crossings(model: &NerfModel, grid: &OccupancyGrid, rays: &[Ray], sigma: f32) -> Vec<Option<f32>> {
+    let dt = model.step_size();
+    let max = model.config.max_samples_per_ray;
+    let round = 16usize;
+    // Per ray: next t, end of the bound, samples taken, done.
+    let mut state: Vec<(f32, f32, usize, bool)> = rays
+        .iter()
+        .map(|r| match model.bound.intersect(r.origin, r.dir) {
+            Some((a, b)) => (a + 0.5 * dt, b, 0, false),
+            None => (0.0, 0.0, 0, true),
+        })
+        .collect();
+    let mut hit = vec![None; rays.len()];
+    loop {
+        let active: Vec<usize> = (0..rays.len()).filter(|&i| !state[i].3).collect();
+        if active.is_empty() {
+            break;
+        }
+        let marched: Vec<(Vec<f32>, f32)> = active
+            .par_iter()
+            .map(|&i| {
+                let (t, t_end, taken, _) = state[i];
+                let mut ts = Vec::with_capacity(round);
+                let t_next = super::render::march(&rays[i], grid, t, t_end, dt, round.min(max - taken), &mut ts);
+                (ts, t_next)
+            })
+            .collect();
+        let points: Vec<Vec3> = active
+            .iter()
+            .zip(&marched)
+            .flat_map(|(&i, (ts, _))| ts.iter().map(move |&t| rays[i].origin + t * rays[i].dir))
+            .collect();
+        let sigmas = if points.is_empty() { Vec::new() } else { model.query_density(&points) };
+        let mut k = 0;
+        for (&i, (ts, t_next)) in active.iter().zip(&marched) {
+            let s = &mut state[i];
+            for &t in ts {
+                if hit[i].is_none() && sigmas[k] > sigma {
+                    hit[i] = Some(t);
+                }
+                k += 1;
+            }
+            s.2 += ts.len();
+            s.0 = *t_next;
+            s.3 = hit[i].is_some() || ts.is_empty() || s.0 >= s.1 || s.2 >= max;
+        }
+    }
+    hit
+}
+
+/// One view's first crossings: its camera (at the resolution cast) and z-depth image (m along
+/// the optical axis, row-major, ∞ where the ray crossed nothing).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossingView {
+    /// The camera the rays were cast from.
+    pub camera: Camera,
+    /// Z-depth per pixel, m; ∞ for none.
+    pub z: Vec<f32>,
+}
+
+impl CrossingView {
+    /// Whether this view has a crossing within `tolerance` (m) of world point `p`'s depth at
+    /// `p`'s pixel or one of its 8 neighbours.
+    fn agrees(&self, p: Vec3, tolerance: f32) -> bool {
+        let Some((px, depth)) = self.camera.project(p) else { return false };
+        let (w, h) = (self.camera.width as i64, self.camera.height as i64);
+        let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (u, v) = (x + dx, y + dy);
+                u >= 0 && v >= 0 && u < w && v < h && (self.z[(v * w + u) as usize] - depth).abs() <= tolerance
+            })
+        })
+    }
+}
+
+/// The fused cloud of first-crossing views (world m): every view's crossing inside `region` that
+/// at least `min_views` views (its own included) agree on within `tolerance` (see
+/// [`RayCloudConfig`]), in view and pixel order.
+pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, min_views: usize, tolerance: f32) -> Vec<Vec3> {
+    views
+        .iter()
+        .enumerate()
+        .flat_map(|(i, view)| {
+            let cam = &view.camera;
+            (0..view.z.len())
+                .into_par_iter()
+                .filter_map(|k| {
+                    let z = view.z[k];
+                    if !z.is_finite() {
+                        return None;
+                    }
+                    let pixel = Vec2::new((k as u32 % cam.width) as f32 + 0.5, (k as u32 / cam.width) as f32 + 0.5);
+                    let p = cam.world_from_camera.transform_point(cam.direction_camera(pixel) * z);
+                    let others = views.iter().enumerate().filter(|(j, v)| *j != i && v.agrees(p, tolerance));
+                    (region.contains(p) && 1 + others.take(min_views).count() >= min_views).then_some(p)
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Dex-NeRF's cloud: each training camera's rays (at 1/`downscale` resolution) stop at their
+/// first sample with σ > `sigma` ([`first_crossings`]), fused by [`fuse_crossings`] (a multi-view
+/// consistency test that drops what a single view's rays invent). World m; colours as
+/// [`density_cloud`]'s.
+pub fn ray_cloud(model: &NerfModel, grid: &OccupancyGrid, cameras: &[Camera], cfg: &RayCloudConfig) -> Result<PointCloud> {
+    cfg.validate()?;
+    if cameras.is_empty() {
+        return Err(PipelineError::invalid("cameras", "the per-ray cloud needs at least one training camera"));
+    }
+    let views: Vec<CrossingView> = cameras
+        .iter()
+        .map(|c| {
+            let camera = downscaled(c, cfg.downscale);
+            let rays: Vec<Ray> = (0..camera.width * camera.height)
+                .map(|i| Ray::through_pixel(&camera, Vec2::new((i % camera.width) as f32 + 0.5, (i / camera.width) as f32 + 0.5)))
+                .collect();
+            let forward = camera.world_from_camera.transform_vector(Vec3::Z);
+            let hits = first_crossings(model, grid, &rays, cfg.sigma);
+            let z = hits.iter().zip(&rays).map(|(h, r)| h.map_or(f32::INFINITY, |t| t * r.dir.dot(forward))).collect();
+            CrossingView { camera, z }
+        })
+        .collect();
+    let points = fuse_crossings(&views, &model.region, cfg.min_views, cfg.tolerance);
+    let colors = point_colors(model, &points, cameras);
+    Ok(PointCloud { points, colors, normals: Vec::new() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A view of the plane z = 0 (its exact z-depth image) from `eye`, looking at the origin.
+    fn plane_view(eye: Vec3) -> CrossingView {
+        let camera = Camera::look_at("v", 40, 30, 0.8, eye, Vec3::ZERO);
+        let z = (0..camera.width * camera.height)
+            .map(|k| {
+                let ray =
+                    Ray::through_pixel(&camera, Vec2::new((k % camera.width) as f32 + 0.5, (k / camera.width) as f32 + 0.5));
+                let t = -ray.origin.z / ray.dir.z;
+                t * ray.dir.dot(camera.world_from_camera.transform_vector(Vec3::Z))
+            })
+            .collect();
+        CrossingView { camera, z }
+    }
+
+    #[test]
+    fn fusion_keeps_surfaces_two_views_see_and_drops_what_one_view_invents() {
+        let region = Aabb { min: Vec3::new(-1.0, -1.0, -0.1), max: Vec3::new(1.0, 1.0, 0.5) };
+        let a = plane_view(Vec3::new(-0.2, 0.05, 0.6));
+        let mut b = plane_view(Vec3::new(0.25, -0.1, 0.5));
+        // A floater in one view only: 10 cm in front of the plane at b's centre pixel.
+        let centre = (15 * 40 + 20) as usize;
+        b.z[centre] -= 0.1;
+        let fused = fuse_crossings(&[a.clone(), b.clone()], &region, 2, 0.005);
+        assert!(fused.iter().all(|p| p.z.abs() < 1e-4), "every kept point lies on the plane");
+        let alone = fuse_crossings(&[a.clone(), b.clone()], &region, 1, 0.005);
+        assert_eq!(alone.len(), 2 * 40 * 30, "one view suffices with min_views 1");
+        assert_eq!(alone.iter().filter(|p| p.z.abs() > 0.05).count(), 1, "the floater is there without the test");
+        // Only the pixels whose plane point the other view also sees are kept: most, not all.
+        assert!(fused.len() > 40 * 30 && fused.len() < 2 * 40 * 30 - 1, "{}", fused.len());
+        // A region that excludes the plane keeps nothing.
+        let above = Aabb { min: Vec3::new(-1.0, -1.0, 0.01), max: Vec3::new(1.0, 1.0, 0.5) };
+        assert!(fuse_crossings(&[a, b], &above, 1, 0.005).iter().all(|p| p.z >= 0.01));
+    }
+
+    #[test]
+    fn ray_cloud_settings_are_checked() {
+        assert!(RayCloudConfig::default().validate().is_ok());
+        for (cfg, what) in [
+            (RayCloudConfig { sigma: 0.0, ..Default::default() }, "sigma"),
+            (RayCloudConfig { downscale: 0, ..Default::default() }, "downscale"),
+            (RayCloudConfig { min_views: 0, ..Default::default() }, "min_views"),
+            (RayCloudConfig { tolerance: f32::NAN, ..Default::default() }, "tolerance"),
+        ] {
+            let e = cfg.validate().unwrap_err().to_string();
+            assert!(e.contains(what), "{what}: {e}");
+        }
+    }
 }

@@ -17,10 +17,12 @@ pub mod occupancy;
 pub mod render;
 pub mod train;
 
-pub use cloud::{DensityCloudConfig, density_cloud, density_clouds};
+pub use cloud::{
+    CrossingView, DensityCloudConfig, RayCloudConfig, density_cloud, density_clouds, first_crossings, fuse_crossings, ray_cloud,
+};
 pub use data::{Aabb, Dataset, LoadOptions, View};
 pub use eval::{ViewMetrics, evaluate, psnr, ssim};
-pub use model::{BackgroundMode, NerfConfig, NerfModel, OccupancyConfig};
+pub use model::{BackgroundMode, ColorLoss, NerfConfig, NerfModel, OccupancyConfig};
 pub use occupancy::OccupancyGrid;
 pub use render::{Ray, RenderedView, render_view, render_view_bg};
 pub use train::{StepStats, Trainer};

@@ -4,6 +4,7 @@
 use super::data::Aabb;
 use crate::nn::{Activation, AdamConfig, HashEncoding, HashEncodingConfig, Mlp, MlpCache, MlpConfig, SH_OUTPUTS, sh_forward};
 use rayon::prelude::*;
+use scenes::Camera;
 use serde::{Deserialize, Serialize};
 
 /// Rows per rayon task in the element-wise steps between the network's layers.
@@ -63,6 +64,32 @@ pub enum BackgroundMode {
     Learned,
 }
 
+/// The colour loss of a training ray, per channel, on the difference e between the rendered and
+/// the target colour (sRGB-encoded, [0, 1]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColorLoss {
+    /// e².
+    L2,
+    /// instant-ngp's NeRF loss: Huber with δ = 0.1, divided by 5 — e² for |e| < 0.1, else
+    /// 0.2·|e| − 0.01; so its gradient is L2's clipped at |e| = 0.1 (robust to the renders'
+    /// fireflies and to pixels the model cannot explain).
+    Huber,
+}
+
+impl ColorLoss {
+    /// Huber's δ (colour units).
+    pub const HUBER_DELTA: f32 = 0.1;
+
+    /// ∂loss/∂e divided by 2 (so that L2 gives e itself), per channel.
+    pub fn half_gradient(self, e: glam::Vec3) -> glam::Vec3 {
+        match self {
+            ColorLoss::L2 => e,
+            ColorLoss::Huber => e.clamp(glam::Vec3::splat(-Self::HUBER_DELTA), glam::Vec3::splat(Self::HUBER_DELTA)),
+        }
+    }
+}
+
 /// Everything that defines a NeRF model and its training.
 ///
 /// Defaults, for a 2-core CPU, next to instant-ngp's (`base.json`; fields not listed are equal):
@@ -78,6 +105,8 @@ pub enum BackgroundMode {
 /// | `adam` | lr 1e-2, β 0.9/0.99, ε 1e-15 | same | decay scaled to short runs, see [`AdamConfig`] |
 /// | `distortion_weight` | 0 (off) | none | Mip-NeRF 360 uses 0.01; see the field |
 /// | `bound_scale` | 1 | `aabb_scale` | the scene bound itself; larger for captures |
+/// | `floor_coverage` | 0.9 | none | the bound reaches over the floor the cameras see, see the field |
+/// | `loss` | Huber, δ 0.1 | Huber, δ 0.1 | |
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NerfConfig {
@@ -132,6 +161,16 @@ pub struct NerfConfig {
     /// of the scene bound's diagonal. On the default scene 2 changed neither held-out PSNR
     /// (25.5 dB after 2000 steps) nor depth error much, at 2.5× fewer rays per step.
     pub bound_scale: f32,
+    /// Extends the model's bound in x and y (world, z up) over the floor the training cameras
+    /// see: to the central `floor_coverage` fraction, per axis, of the points where the training
+    /// pixels' rays cross the plane of the bound's bottom face (0 turns it off; at most 0.99). No
+    /// ground truth is used, only the cameras. A bound that stops short of the visible desk makes
+    /// the model explain the desk beyond it with view-dependent fog inside the bound (the
+    /// floaters instant-ngp's dataset tips warn of); the step, the density cloud and the depth
+    /// scores stay with the scene bound.
+    pub floor_coverage: f32,
+    /// Colour loss per channel.
+    pub loss: ColorLoss,
     /// Root seed of every random choice (initialisation, rays, jitter, background, grid samples).
     pub seed: u64,
 }
@@ -157,6 +196,8 @@ impl Default for NerfConfig {
             background_warmup_steps: 30,
             distortion_weight: 0.0,
             bound_scale: 1.0,
+            floor_coverage: 0.9,
+            loss: ColorLoss::Huber,
             seed: 42,
         }
     }
@@ -184,6 +225,9 @@ impl NerfConfig {
         }
         if !(self.bound_scale >= 1.0 && self.bound_scale <= 16.0) {
             return Err(PipelineError::invalid("config.bound_scale", "must be in 1..=16"));
+        }
+        if !(0.0..=0.99).contains(&self.floor_coverage) {
+            return Err(PipelineError::invalid("config.floor_coverage", format!("{}: must be in 0..=0.99", self.floor_coverage)));
         }
         if self.occupancy.resolution == 0 || self.occupancy.resolution > 1024 {
             return Err(PipelineError::invalid("config.occupancy.resolution", "must be in 1..=1024"));
@@ -224,6 +268,43 @@ impl NerfConfig {
     }
 }
 
+/// `bound` extended in x and y to the central `coverage` fraction (per axis) of the points where
+/// the cameras' pixel rays (every 4th pixel in each direction) cross the plane of the bound's
+/// bottom face going down; `bound` itself for coverage 0 or no such crossing. Never shrinks.
+pub fn floor_extended(bound: Aabb, cameras: &[Camera], coverage: f32) -> Aabb {
+    if coverage <= 0.0 {
+        return bound;
+    }
+    let floor = bound.min.z;
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for cam in cameras {
+        for y in (0..cam.height).step_by(4) {
+            for x in (0..cam.width).step_by(4) {
+                let ray = super::render::Ray::through_pixel(cam, glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+                if ray.dir.z < 0.0 && ray.origin.z > floor {
+                    let p = ray.origin + ray.dir * ((floor - ray.origin.z) / ray.dir.z);
+                    xs.push(p.x);
+                    ys.push(p.y);
+                }
+            }
+        }
+    }
+    if xs.is_empty() {
+        return bound;
+    }
+    let tail = 0.5 * (1.0 - coverage.min(0.99));
+    let quantiles = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        let at = |q: f32| v[((q * (v.len() - 1) as f32).round() as usize).min(v.len() - 1)];
+        (at(tail), at(1.0 - tail))
+    };
+    let ((x0, x1), (y0, y1)) = (quantiles(&mut xs), quantiles(&mut ys));
+    Aabb {
+        min: glam::Vec3::new(bound.min.x.min(x0), bound.min.y.min(y0), bound.min.z),
+        max: glam::Vec3::new(bound.max.x.max(x1), bound.max.y.max(y1), bound.max.z),
+    }
+}
+
 /// Widest MLP layer (and most geometric features) [`NerfConfig::validate`] accepts; instant-ngp
 /// uses 64.
 pub const MAX_WIDTH: usize = 1024;
@@ -235,8 +316,8 @@ pub const MAX_HIDDEN_LAYERS: usize = 16;
 pub struct NerfModel {
     /// Configuration.
     pub config: NerfConfig,
-    /// The model's bound (world m): the scene bound scaled by `config.bound_scale`; positions
-    /// are normalised to its unit cube for the encoding, rays are marched inside it.
+    /// The model's bound (world m): the scene bound scaled by `config.bound_scale`, then extended
+    /// over the visible floor (`config.floor_coverage`); positions are normalised to its unit cube for the encoding, rays are marched inside it.
     pub bound: Aabb,
     /// The scene bound (world m): where the density cloud is taken and depth is scored.
     pub region: Aabb,
@@ -274,11 +355,12 @@ pub struct SampleCache {
 }
 
 impl NerfModel {
-    /// A freshly initialised model for the scene bound `region` (world m). `config` must pass
-    /// [`NerfConfig::validate`] (the trainer and the checkpoint loader check it first); a zero
-    /// layer width panics.
-    pub fn new(config: NerfConfig, region: Aabb) -> NerfModel {
-        let bound = region.scaled(config.bound_scale);
+    /// A freshly initialised model for the scene bound `region` (world m) seen by the training
+    /// `cameras` (they set the bound's reach over the floor, see [`NerfConfig::floor_coverage`]).
+    /// `config` must pass [`NerfConfig::validate`] (the trainer and the checkpoint loader check it
+    /// first); a zero layer width panics.
+    pub fn new(config: NerfConfig, region: Aabb, cameras: &[Camera]) -> NerfModel {
+        let bound = floor_extended(region.scaled(config.bound_scale), cameras, config.floor_coverage);
         let s = config.seed;
         let encoding = config.encoding.init(scenes::rng::hash(s, &[1]));
         let density = MlpConfig {
@@ -457,14 +539,46 @@ mod tests {
     #[test]
     fn a_scaled_bound_keeps_the_scene_region_and_the_step() {
         let region = Aabb { min: Vec3::new(-0.2, -0.1, 0.0), max: Vec3::new(0.2, 0.3, 0.2) };
-        let one = NerfModel::new(NerfConfig::default(), region);
-        let two = NerfModel::new(NerfConfig { bound_scale: 2.0, ..Default::default() }, region);
+        let one = NerfModel::new(NerfConfig { floor_coverage: 0.0, ..Default::default() }, region, &[]);
+        let two = NerfModel::new(NerfConfig { bound_scale: 2.0, floor_coverage: 0.0, ..Default::default() }, region, &[]);
         assert_eq!((one.bound, one.region), (region, region));
         assert_eq!(two.region, region);
         let want = Aabb { min: Vec3::new(-0.4, -0.3, -0.1), max: Vec3::new(0.4, 0.5, 0.3) };
         assert!((two.bound.min - want.min).abs().max_element() < 1e-6 && (two.bound.max - want.max).abs().max_element() < 1e-6);
         assert_eq!(one.step_size(), two.step_size());
         assert!(NerfConfig { bound_scale: 0.5, ..Default::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn the_bound_reaches_over_the_floor_the_cameras_see() {
+        // A camera 1 m above the floor looking straight down, 90° field of view on a square
+        // image: its footprint on z = 0 is [−1, 1]²; the sampled pixels (every 4th of 40, at
+        // their centres) reach from −0.975 to 0.825.
+        let down = Camera::look_at("down", 40, 40, std::f32::consts::FRAC_PI_2, Vec3::new(0.0, 0.0, 1.0), Vec3::ZERO);
+        let region = Aabb { min: Vec3::new(-0.1, -0.1, 0.0), max: Vec3::new(0.1, 0.1, 0.2) };
+        let wide = floor_extended(region, &[down.clone()], 0.98);
+        for (got, want) in [(wide.min.x, -0.975), (wide.max.x, 0.825), (wide.min.z, 0.0), (wide.max.z, 0.2)] {
+            assert!((got - want).abs() < 1e-4, "{got} vs {want}");
+        }
+        // The y axis of an OpenCV image points down the image, so which end is −0.975 depends on
+        // the camera's roll; the span is the same.
+        assert!(((wide.max.y - wide.min.y) - 1.8).abs() < 1e-4, "{wide:?}");
+        assert_eq!(floor_extended(region, &[down.clone()], 0.0), region, "0 turns it off");
+        // A camera looking up sees no floor; a bound wider than the footprint is kept.
+        let up = Camera::look_at("up", 40, 40, 1.0, Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0));
+        assert_eq!(floor_extended(region, &[up], 0.9), region);
+        let big = Aabb { min: Vec3::new(-5.0, -5.0, 0.0), max: Vec3::new(5.0, 5.0, 0.2) };
+        assert_eq!(floor_extended(big, &[down], 0.9), big);
+        assert!(NerfConfig { floor_coverage: 1.0, ..Default::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn huber_is_l2_with_its_gradient_clipped_at_a_tenth() {
+        // instant-ngp: huber(e, 0.1) / 5 = e² below 0.1, 0.2·|e| − 0.01 above; half its gradient
+        // is e below and ±0.1 above, L2's half gradient e everywhere.
+        let e = Vec3::new(0.05, -0.3, 0.1);
+        assert_eq!(ColorLoss::L2.half_gradient(e), e);
+        assert_eq!(ColorLoss::Huber.half_gradient(e), Vec3::new(0.05, -0.1, 0.1));
     }
 
     #[test]
@@ -505,7 +619,7 @@ mod tests {
             geo_features: 4,
             ..Default::default()
         };
-        let mut m = NerfModel::new(cfg, Aabb { min: Vec3::new(-1.0, -1.0, 0.0), max: Vec3::new(1.0, 1.0, 0.5) });
+        let mut m = NerfModel::new(cfg, Aabb { min: Vec3::new(-1.0, -1.0, 0.0), max: Vec3::new(1.0, 1.0, 0.5) }, &[]);
         m.encoding.params.iter_mut().enumerate().for_each(|(i, v)| *v = scenes::rng::uniform(4, &[i as u64]) - 0.5);
         let n = 16;
         let pts: Vec<Vec3> = (0..n)

@@ -1,6 +1,6 @@
 //! Training: rays drawn uniformly over the pixels of all training views, marched through the
 //! occupancy grid, rendered in front of a random or learned background colour (see
-//! [`BackgroundMode`]), an L2 loss, the exact
+//! [`BackgroundMode`]), instant-ngp's Huber loss (or L2, [`super::model::ColorLoss`]), the exact
 //! backward pass and Adam. [`Trainer::step`] stops with an error naming the step on a
 //! non-finite loss or gradient; [`Trainer::check_finite`] is the test that
 //! [`super::checkpoint::save`] runs before a checkpoint is written.
@@ -24,7 +24,7 @@ use std::time::Instant;
 pub struct StepStats {
     /// Step number (1-based).
     pub step: u64,
-    /// Mean squared colour error of the batch.
+    /// Mean squared colour error of the batch (whatever the training loss).
     pub loss: f32,
     /// Mean distortion loss of the batch's rays (before its weight).
     pub distortion: f32,
@@ -103,9 +103,9 @@ impl Trainer {
             return Err(PipelineError::invalid("train_views", format!("view {bad} not in a data set of {}", data.views.len())));
         }
         config.validate()?;
-        let model = NerfModel::new(config, bound);
+        let cameras: Vec<Camera> = train_views.iter().map(|&v| data.views[v].camera.clone()).collect();
+        let model = NerfModel::new(config, bound, &cameras);
         let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
-        let cameras = train_views.iter().map(|&v| data.views[v].camera.clone()).collect();
         Ok(Trainer::from_parts(model, grid, 0, train_views, cameras))
     }
 
@@ -296,15 +296,16 @@ impl Trainer {
                 let bg = if r.learned_bg { Vec3::from_slice(&bg_cache.output[3 * i..3 * i + 3]) } else { r.bg };
                 let res = composite(&cache.sigma[a..b], &rgb[a..b], &r.ts, dt, bg, cfg.min_transmittance);
                 let err = res.color - r.target;
+                let derr = cfg.loss.half_gradient(err) * scale;
                 let mut ds = vec![0.0; b - a];
                 let mut dc = vec![[0.0; 3]; b - a];
-                composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, err * scale, &mut ds, &mut dc);
+                composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, derr, &mut ds, &mut dc);
                 let distortion = if lambda > 0.0 {
                     distortion_backward(&cache.sigma[a..b], &r.ts, r.t_far, dt, diagonal, res.used, lambda, &mut ds)
                 } else {
                     0.0
                 };
-                let dbg = if r.learned_bg { err * scale * res.transmittance } else { Vec3::ZERO };
+                let dbg = if r.learned_bg { derr * res.transmittance } else { Vec3::ZERO };
                 RayGrad { sq_err: err.length_squared(), distortion, dsigma: ds, drgb: dc, dbg }
             })
             .collect();
