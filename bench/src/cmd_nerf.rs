@@ -118,6 +118,9 @@ struct CloudArgs {
     /// `rays`: depth agreement of the multi-view test, m.
     #[arg(long, default_value_t = 0.005)]
     tolerance: f32,
+    /// `rays`: drop a point when more than this share of the views that judge it see through it (1: off).
+    #[arg(long, default_value_t = 1.0)]
+    max_see_through: f32,
 }
 
 /// How `nerf cloud` takes its points.
@@ -396,6 +399,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
                 downscale: a.ray_downscale,
                 min_views: a.min_views,
                 tolerance: a.tolerance,
+                max_see_through: a.max_see_through,
             };
             let cloud = nerf::ray_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &cfg)?;
             let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));

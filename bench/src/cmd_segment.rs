@@ -29,6 +29,10 @@ pub struct Args {
     /// Write the per-object PLY files as ASCII instead of binary little endian.
     #[arg(long)]
     ascii: bool,
+    /// Segmentation parameters as JSON (fields of `pipeline::segment::SegmentConfig`, lengths in m;
+    /// missing fields take their defaults; `--seed` sets `plane.seed`).
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 /// Runs the subcommand.
@@ -36,7 +40,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cloud = read_ply(&args.cloud)?;
     let read_s = t0.elapsed().as_secs_f64();
-    let mut config = SegmentConfig::default();
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str::<SegmentConfig>(&text).with_context(|| format!("parsing {}", path.display()))?
+        }
+        None => SegmentConfig::default(),
+    };
     config.plane.seed = args.seed;
     let pose_config = PoseConfig { h_std: args.h_std, ..PoseConfig::default() };
     let t1 = Instant::now();

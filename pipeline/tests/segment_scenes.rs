@@ -197,3 +197,34 @@ fn an_object_seen_only_from_above_stands_in_its_shadow() {
     assert!(seg.segments.is_empty());
     assert!(seg.dropped.iter().any(|d| d.reason == DropReason::NoDeskContact && d.points == lid.len()), "{:?}", seg.dropped);
 }
+
+/// A NeRF's haze over the desk (points from 5 to 14 mm above it, everywhere) joins every object
+/// through its base when the bases take part in the growth; kept out of it (the default
+/// `base_height` of 15 mm), every object is found alone, the haze under its footprint joining it
+/// (under a box's lid too).
+#[test]
+fn haze_over_the_desk_does_not_join_the_objects() {
+    let scene = default_scene();
+    let mut synth = synthesize(&scene, &SynthConfig { outlier_fraction: 0.0, ..Default::default() }, &|_, _, _| true);
+    let half = SynthConfig::default().desk_half;
+    for i in 0..20_000u64 {
+        let u = |d: u64| scenes::rng::uniform(77, &[i, d]);
+        synth.cloud.points.push(Vec3::new((2.0 * u(0) - 1.0) * half.x, (2.0 * u(1) - 1.0) * half.y, 0.005 + 0.009 * u(2)));
+        synth.labels.push(0);
+    }
+    let old = SegmentConfig { base_height: 0.0, contact_height: 0.02, ..Default::default() };
+    let merged = segment_scene(&synth.cloud, &old).unwrap();
+    let worst = |seg: &pipeline::segment::Segmentation| {
+        iou_per_object(&scene, &synth, seg).iter().map(|(_, _, iou)| *iou).fold(1.0f32, f32::min)
+    };
+    assert!(worst(&merged) < 0.5, "the haze joined objects: worst IoU {}", worst(&merged));
+    let seg = segment_scene(&synth.cloud, &SegmentConfig::default()).unwrap();
+    let ious = iou_per_object(&scene, &synth, &seg);
+    for (obj, (_, s, iou)) in scene.objects.iter().zip(&ious) {
+        assert!(s.is_some() && *iou >= 0.8, "{}: IoU {iou}", obj.name);
+    }
+    let mut used: Vec<usize> = ious.iter().filter_map(|(_, s, _)| *s).collect();
+    used.sort();
+    used.dedup();
+    assert_eq!(used.len(), scene.objects.len(), "one segment per object");
+}

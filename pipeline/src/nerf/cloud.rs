@@ -182,11 +182,16 @@ pub struct RayCloudConfig {
     pub min_views: usize,
     /// Depth agreement of the multi-view test, m (along the other view's optical axis).
     pub tolerance: f32,
+    /// A point is dropped when more than this share of the views that judge it (agree, or see
+    /// free space there: their rays at its pixel and around pass it without a crossing) see
+    /// through it; 1 turns the test off. A surface stops the rays of the views that see it,
+    /// while fog's first crossings scatter in depth, so other views' rays pass them.
+    pub max_see_through: f32,
 }
 
 impl Default for RayCloudConfig {
     fn default() -> Self {
-        RayCloudConfig { sigma: 30.0, downscale: 2, min_views: 2, tolerance: 0.005 }
+        RayCloudConfig { sigma: 30.0, downscale: 2, min_views: 2, tolerance: 0.005, max_see_through: 1.0 }
     }
 }
 
@@ -204,6 +209,12 @@ impl RayCloudConfig {
         }
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(PipelineError::invalid("ray cloud tolerance", format!("{}: must be a positive length", self.tolerance)));
+        }
+        if !(0.0..=1.0).contains(&self.max_see_through) {
+            return Err(PipelineError::invalid(
+                "ray cloud max_see_through",
+                format!("{}: must be a share in 0..=1", self.max_see_through),
+            ));
         }
         Ok(())
     }
@@ -285,26 +296,48 @@ pub struct CrossingView {
     pub z: Vec<f32>,
 }
 
+/// What another view says about a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    /// The point is outside the view, or behind the view's crossing (hidden): no evidence.
+    Unseen,
+    /// The view has a crossing within the tolerance at the point's pixel or a neighbour.
+    Agrees,
+    /// The view's rays at the point's pixel and all its neighbours pass the point (their
+    /// crossings lie beyond it, or there are none): it sees free space there.
+    SeesThrough,
+}
+
 impl CrossingView {
-    /// Whether this view has a crossing within `tolerance` (m) of world point `p`'s depth at
-    /// `p`'s pixel or one of its 8 neighbours.
-    fn agrees(&self, p: Vec3, tolerance: f32) -> bool {
-        let Some((px, depth)) = self.camera.project(p) else { return false };
+    /// This view's verdict on world point `p` with depth agreement `tolerance` (m).
+    fn verdict(&self, p: Vec3, tolerance: f32) -> Verdict {
+        let Some((px, depth)) = self.camera.project(p) else { return Verdict::Unseen };
         let (w, h) = (self.camera.width as i64, self.camera.height as i64);
         let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
-        (-1..=1).any(|dy| {
-            (-1..=1).any(|dx| {
-                let (u, v) = (x + dx, y + dy);
-                u >= 0 && v >= 0 && u < w && v < h && (self.z[(v * w + u) as usize] - depth).abs() <= tolerance
-            })
-        })
+        if x < 0 || y < 0 || x >= w || y >= h {
+            return Verdict::Unseen;
+        }
+        let mut through = true;
+        for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
+            let (u, v) = (x + dx, y + dy);
+            if u < 0 || v < 0 || u >= w || v >= h {
+                continue;
+            }
+            let z = self.z[(v * w + u) as usize];
+            if (z - depth).abs() <= tolerance {
+                return Verdict::Agrees;
+            }
+            through &= z > depth + tolerance;
+        }
+        if through { Verdict::SeesThrough } else { Verdict::Unseen }
     }
 }
 
 /// The fused cloud of first-crossing views (world m): every view's crossing inside `region` that
-/// at least `min_views` views (its own included) agree on within `tolerance` (see
+/// at least `cfg.min_views` views (its own included) agree on within `cfg.tolerance` and that at
+/// most a `cfg.max_see_through` share of the views with a verdict see through (see
 /// [`RayCloudConfig`]), in view and pixel order.
-pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, min_views: usize, tolerance: f32) -> Vec<Vec3> {
+pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, cfg: &RayCloudConfig) -> Vec<Vec3> {
     views
         .iter()
         .enumerate()
@@ -319,8 +352,20 @@ pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, min_views: usize, t
                     }
                     let pixel = Vec2::new((k as u32 % cam.width) as f32 + 0.5, (k as u32 / cam.width) as f32 + 0.5);
                     let p = cam.world_from_camera.transform_point(cam.direction_camera(pixel) * z);
-                    let others = views.iter().enumerate().filter(|(j, v)| *j != i && v.agrees(p, tolerance));
-                    (region.contains(p) && 1 + others.take(min_views).count() >= min_views).then_some(p)
+                    if !region.contains(p) {
+                        return None;
+                    }
+                    let (mut agree, mut through) = (1usize, 0usize);
+                    for (j, other) in views.iter().enumerate() {
+                        if j != i {
+                            match other.verdict(p, cfg.tolerance) {
+                                Verdict::Agrees => agree += 1,
+                                Verdict::SeesThrough => through += 1,
+                                Verdict::Unseen => {}
+                            }
+                        }
+                    }
+                    (agree >= cfg.min_views && through as f32 <= cfg.max_see_through * (agree + through) as f32).then_some(p)
                 })
                 .collect::<Vec<_>>()
         })
@@ -349,7 +394,7 @@ pub fn ray_cloud(model: &NerfModel, grid: &OccupancyGrid, cameras: &[Camera], cf
             CrossingView { camera, z }
         })
         .collect();
-    let points = fuse_crossings(&views, &model.region, cfg.min_views, cfg.tolerance);
+    let points = fuse_crossings(&views, &model.region, cfg);
     let colors = point_colors(model, &points, cameras);
     Ok(PointCloud { points, colors, normals: Vec::new() })
 }
@@ -380,16 +425,17 @@ mod tests {
         // A floater in one view only: 10 cm in front of the plane at b's centre pixel.
         let centre = (15 * 40 + 20) as usize;
         b.z[centre] -= 0.1;
-        let fused = fuse_crossings(&[a.clone(), b.clone()], &region, 2, 0.005);
+        let cfg = |min_views| RayCloudConfig { min_views, ..Default::default() };
+        let fused = fuse_crossings(&[a.clone(), b.clone()], &region, &cfg(2));
         assert!(fused.iter().all(|p| p.z.abs() < 1e-4), "every kept point lies on the plane");
-        let alone = fuse_crossings(&[a.clone(), b.clone()], &region, 1, 0.005);
+        let alone = fuse_crossings(&[a.clone(), b.clone()], &region, &cfg(1));
         assert_eq!(alone.len(), 2 * 40 * 30, "one view suffices with min_views 1");
         assert_eq!(alone.iter().filter(|p| p.z.abs() > 0.05).count(), 1, "the floater is there without the test");
         // Only the pixels whose plane point the other view also sees are kept: most, not all.
         assert!(fused.len() > 40 * 30 && fused.len() < 2 * 40 * 30 - 1, "{}", fused.len());
         // A region that excludes the plane keeps nothing.
         let above = Aabb { min: Vec3::new(-1.0, -1.0, 0.01), max: Vec3::new(1.0, 1.0, 0.5) };
-        assert!(fuse_crossings(&[a, b], &above, 1, 0.005).iter().all(|p| p.z >= 0.01));
+        assert!(fuse_crossings(&[a, b], &above, &cfg(1)).iter().all(|p| p.z >= 0.01));
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! # Steps
 //! 1. P_desk is fitted; points within `plane.threshold` of it are the desk, points below it
 //!    (height < −threshold) and above `max_height` are dropped.
+//!    Points up to `base_height` (NeRF haze over the desk) wait for step 5.
 //! 2. The rest get PCA normals (oriented by MST propagation, roots facing up) and surface
 //!    variation, and the kNN graph cut at `max_neighbour_distance`.
 //! 3. Region growing as PCL's `RegionGrowing`: seeds in order of increasing curvature; a
@@ -19,7 +20,10 @@
 //!    (a cup's inner and outer wall) or when their shared boundary is convex (a box's faces,
 //!    LCCP's criterion with the oriented normals); otherwise they stay apart: two objects
 //!    touching each other, split where the surface turns concave.
-//! 5. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
+//! 5. The waiting base points join the object of the nearest grown point within [`BASE_REACH`]
+//!    in the footprint (normals are then estimated again over all kept points); objects with concentric footprints of
+//!    similar size are one (a noisy cloud splits a glass into its walls).
+//! 6. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
 //!    are dropped and reported, except that an object whose footprint lies over desk the cloud
 //!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
 //!    hold desk points) stands on the desk in its own occlusion shadow: a box or can seen only from
@@ -38,7 +42,7 @@ use std::time::Instant;
 
 /// Parameters of the segmentation (lengths in m, angles in degrees).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SegmentConfig {
     /// The desk plane fit.
     pub plane: PlaneConfig,
@@ -60,14 +64,26 @@ pub struct SegmentConfig {
     /// kNN edges two patches must share to count as adjacent (default 3).
     pub min_links: usize,
     /// A patch or object touches P_desk when its lowest point is below this height, m
-    /// (default 0.02).
+    /// (default 0.025; above `base_height`).
     pub contact_height: f32,
+    /// Points between the desk band and this height above P_desk, m, take no part in the
+    /// normals' graph and region growing (default 0.015; 0: off): a NeRF's haze over the desk
+    /// (1–5 cm thick after a few thousand CPU steps) joins every object through these bases.
+    /// Afterwards each such point joins the object of the nearest grown point within
+    /// [`BASE_REACH`] of it in the footprint (the object's base under its walls), or stays
+    /// unassigned; the contact test sees the joined points.
+    pub base_height: f32,
     /// Objects with fewer points are dropped as noise (default 150).
     pub min_segment_points: usize,
     /// An object that does not touch P_desk is kept when at most this share of its
     /// footprint's cells hold desk points (its shadow hides the desk; default 0.2).
     pub max_desk_under: f32,
 }
+
+/// How far (in the desk plane, m) a base point below `base_height` may lie from an object's grown
+/// points to join it: within the pose stage's protrusion margin (6 mm), so that the haze around
+/// a base does not read as a handle.
+pub const BASE_REACH: f32 = 0.005;
 
 /// Cell size of the footprint grid that decides whether the desk under an object is observed, m.
 pub const SHADOW_CELL: f32 = 0.01;
@@ -83,7 +99,8 @@ impl Default for SegmentConfig {
             curvature_threshold: 0.2,
             min_patch_points: 30,
             min_links: 3,
-            contact_height: 0.02,
+            contact_height: 0.025,
+            base_height: 0.015,
             min_segment_points: 150,
             max_desk_under: 0.2,
         }
@@ -221,6 +238,20 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         out.timings.merge = lap();
         return Ok(out);
     }
+    if !(config.base_height >= 0.0 && config.base_height < config.contact_height) {
+        return Err(PipelineError::invalid(
+            "segment.base_height",
+            format!("{} m: must be at least 0 and below contact_height ({} m)", config.base_height, config.contact_height),
+        ));
+    }
+    // Bases (between the desk band and `base_height`) join after the growth.
+    let (mut candidates, bases): (Vec<usize>, Vec<usize>) =
+        candidates.into_iter().partition(|&i| plane.height(cloud.points[i]) > config.base_height);
+    if candidates.len() < 3.max(config.k / 2) {
+        out.unassigned_points = cloud.len() - out.desk_indices.len();
+        out.timings.merge = lap();
+        return Ok(out);
+    }
     let mut sub = cloud.select(&candidates);
     let curvature = estimate_normals(&mut sub, config.k, NormalOrientation::Propagate { up: plane.normal })?;
     out.timings.normals = lap();
@@ -237,7 +268,7 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         config.curvature_threshold,
     );
     out.timings.regions = lap();
-    let objects = region::merge_patches(&region::MergeInput {
+    let mut objects = region::merge_patches(&region::MergeInput {
         points: &sub.points,
         normals: &sub.normals,
         heights: &heights,
@@ -247,6 +278,47 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         config,
     });
     let cell = |f: Vec2| ((f.x / SHADOW_CELL).floor() as i64, (f.y / SHADOW_CELL).floor() as i64);
+    // A base joins the object of the nearest grown point within BASE_REACH in the footprint
+    // (under a wall, not the haze around it); normals are then estimated over all kept points.
+    let (sub, curvature, heights, footprint) = if bases.is_empty() {
+        (sub, curvature, heights, footprint)
+    } else {
+        // Grown points by footprint cell of BASE_REACH.
+        let key = |f: Vec2| ((f.x / BASE_REACH).floor() as i64, (f.y / BASE_REACH).floor() as i64);
+        let mut cells: std::collections::HashMap<(i64, i64), Vec<(Vec2, usize)>> = std::collections::HashMap::new();
+        for (o, members) in objects.iter().enumerate() {
+            for &i in members {
+                cells.entry(key(footprint[i])).or_default().push((footprint[i], o));
+            }
+        }
+        let joined: Vec<(usize, usize)> = bases
+            .iter()
+            .filter_map(|&i| {
+                let f = plane.footprint(cloud.points[i]);
+                let (x, y) = key(f);
+                let near = (-1..=1)
+                    .flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy)))
+                    .filter_map(|c| cells.get(&c))
+                    .flatten()
+                    .map(|(g, o)| (g.distance_squared(f), *o))
+                    .filter(|(d2, _)| *d2 <= BASE_REACH * BASE_REACH)
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                near.map(|(_, o)| (i, o))
+            })
+            .collect();
+        let mut all = candidates.clone();
+        all.extend(joined.iter().map(|&(i, _)| i));
+        let mut grown = cloud.select(&all);
+        let curvature = estimate_normals(&mut grown, config.k, NormalOrientation::Propagate { up: plane.normal })?;
+        for (k, &(_, o)) in joined.iter().enumerate() {
+            objects[o].push(candidates.len() + k);
+        }
+        let heights: Vec<f32> = grown.points.iter().map(|p| plane.height(*p)).collect();
+        let footprint: Vec<Vec2> = grown.points.iter().map(|p| plane.footprint(*p)).collect();
+        candidates = all;
+        (grown, curvature, heights, footprint)
+    };
+    merge_concentric(&mut objects, &footprint);
     let desk_cells: std::collections::HashSet<(i64, i64)> =
         out.desk_indices.iter().map(|&i| cell(out.plane.footprint(cloud.points[i]))).collect();
     // Whether the desk under a cluster's footprint is hidden: judged on the footprint's interior
@@ -295,6 +367,27 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
     out.unassigned_points = cloud.len() - out.desk_indices.len() - assigned;
     out.timings.merge = lap();
     Ok(out)
+}
+
+/// Merges objects whose footprints share their centre: the centroid of one lies within half the
+/// smaller footprint radius of the other's and the radii differ by at most 2× (two objects cannot
+/// stand in one place; a noisy cloud splits a glass into its walls or halves, which are
+/// concentric). `footprint` is indexed by the objects' members (desk frame, m).
+fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
+    let circle = |members: &[usize]| {
+        let c = members.iter().map(|&i| footprint[i]).sum::<Vec2>() / members.len().max(1) as f32;
+        (c, members.iter().map(|&i| footprint[i].distance(c)).fold(0.0, f32::max))
+    };
+    loop {
+        let circles: Vec<(Vec2, f32)> = objects.iter().map(|m| circle(m)).collect();
+        let pair = (0..objects.len()).flat_map(|a| (a + 1..objects.len()).map(move |b| (a, b))).find(|&(a, b)| {
+            let ((ca, ra), (cb, rb)) = (circles[a], circles[b]);
+            ca.distance(cb) < 0.5 * ra.min(rb) && ra.max(rb) <= 2.0 * ra.min(rb)
+        });
+        let Some((a, b)) = pair else { break };
+        let moved = objects.swap_remove(b);
+        objects[a].extend(moved);
+    }
 }
 
 /// Shape features of a footprint and heights (desk frame, m).

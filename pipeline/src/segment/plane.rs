@@ -18,7 +18,7 @@ use serde::Serialize;
 
 /// Parameters of the RANSAC desk fit.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PlaneConfig {
     /// Seed of the hypothesis draws (default 0).
     pub seed: u64,
