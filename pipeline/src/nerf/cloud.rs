@@ -1,7 +1,9 @@
 //! The density point cloud: σ queried on a regular grid inside the scene bound, points above a
 //! threshold kept (the paper's idea: glass has a small but non-zero density), optionally only
 //! those in front of some training camera's first high-weight sample (which drops density hidden
-//! inside or behind opaque surfaces), coloured by the colour network.
+//! inside or behind opaque surfaces), coloured by the colour network; and Dex-NeRF's per-ray
+//! cloud ([`ray_cloud`]): each training ray's first sample above σ, fused over the views by a
+//! multi-view agreement test ([`fuse_crossings`]).
 use super::data::{Aabb, linear_from_srgb};
 use super::model::NerfModel;
 use super::occupancy::OccupancyGrid;

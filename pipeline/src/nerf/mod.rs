@@ -4,7 +4,9 @@
 //! [`train::Trainer`] fits a [`model::NerfModel`] (hash encoding, density and colour MLPs from
 //! [`crate::nn`]) with an [`occupancy::OccupancyGrid`] for empty-space skipping →
 //! [`checkpoint`] saves/resumes it → [`render`] renders held-out views that [`eval`] scores →
-//! [`cloud::density_cloud`] thresholds σ on a grid into a [`crate::PointCloud`].
+//! [`cloud::density_cloud`] thresholds σ on a grid into a [`crate::PointCloud`], or
+//! [`cloud::ray_cloud`] keeps each training ray's first crossing of σ where other views agree
+//! (Dex-NeRF's extraction).
 //!
 //! Frames and units: world metres (the frame of the `transforms.json`), cameras OpenCV, ray
 //! parameters in metres along unit directions, σ in 1/m, depth images as z-depth in metres.
