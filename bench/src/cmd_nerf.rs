@@ -49,6 +49,11 @@ struct TrainArgs {
     /// Training times (s) at which to score up to 3 held-out views, e.g. `60,120,300`.
     #[arg(long, value_delimiter = ',')]
     eval_at_s: Vec<f64>,
+    /// Clean references of the held-out views (a `transforms.json` of the same cameras rendered
+    /// at a higher sample count, `glassgrasp render --holdout-every K --spp N`): the held-out
+    /// renders are also scored against them, beside the training images' own noise PSNR.
+    #[arg(long)]
+    reference: Option<PathBuf>,
     /// Model/training configuration as JSON (fields of NerfConfig; missing fields take defaults).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -81,6 +86,10 @@ struct EvalArgs {
     /// Mask ids of glass objects.
     #[arg(long, value_delimiter = ',')]
     glass_ids: Vec<u16>,
+    /// Clean references of the held-out views, as for `nerf train` (scores written to
+    /// `<out>/reference.json`).
+    #[arg(long)]
+    reference: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -169,6 +178,22 @@ struct TrainReport {
     held_out: Vec<ViewMetrics>,
     mean_psnr: Option<f32>,
     mean_ssim: Option<f32>,
+    /// Per held-out view with a clean reference: PSNR of the render and of the training-spp image
+    /// against it, dB.
+    reference: Vec<ReferenceScore>,
+    mean_psnr_reference: Option<f32>,
+    mean_noise_psnr: Option<f32>,
+}
+
+/// A held-out view scored against its clean reference.
+#[derive(Serialize)]
+struct ReferenceScore {
+    view: String,
+    /// The NeRF's render against the reference, dB.
+    psnr: f32,
+    /// The data set's image (the training sample count) against the reference, dB: the
+    /// renderer's noise, the ceiling of any model's PSNR against the data set's images.
+    noise_psnr: f32,
 }
 
 fn score(
@@ -177,6 +202,7 @@ fn score(
     views: &[usize],
     glass: &[u16],
     out: Option<&Path>,
+    mut reference: Option<(&Dataset, &mut Vec<ReferenceScore>)>,
 ) -> anyhow::Result<Vec<ViewMetrics>> {
     // Images with transparency are scored on black (the usual NeRF-synthetic convention); opaque
     // images against the model's own background beyond the bound.
@@ -191,9 +217,57 @@ fn score(
             nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
             nerf::eval::write_depth_exr(&dir.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
         }
+        if let Some((refs, scores)) = reference.as_mut() {
+            if let Some(clean) = refs.views.iter().find(|c| c.camera.name == view.camera.name) {
+                if clean.rgba.len() != view.rgba.len() {
+                    bail!(
+                        "reference view `{}` has {} pixels, the data set's {}",
+                        view.camera.name,
+                        clean.rgba.len(),
+                        view.rgba.len()
+                    );
+                }
+                let rgb = |v: &nerf::View| -> Vec<[f32; 3]> {
+                    v.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect()
+                };
+                let (clean, noisy) = (rgb(clean), rgb(view));
+                scores.push(ReferenceScore {
+                    view: view.camera.name.clone(),
+                    psnr: nerf::psnr(&r.rgb, &clean),
+                    noise_psnr: nerf::psnr(&noisy, &clean),
+                });
+            }
+        }
         res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.region)?);
     }
     Ok(res)
+}
+
+/// [`score`] on the held-out views with renders into `out`, and against the clean references in
+/// `reference` (a `transforms.json`) when given: an error when none of them is held out.
+fn score_held_out(
+    trainer: &Trainer,
+    data: &Dataset,
+    held_out: &[usize],
+    glass: &[u16],
+    out: &Path,
+    reference: Option<&Path>,
+) -> anyhow::Result<(Vec<ViewMetrics>, Vec<ReferenceScore>)> {
+    let clean = reference.map(|p| Dataset::load(p, LoadOptions::default())).transpose()?;
+    let mut scores = Vec::new();
+    let metrics = score(trainer, data, held_out, glass, Some(out), clean.as_ref().map(|r| (r, &mut scores)))?;
+    if let Some(p) = reference {
+        if scores.is_empty() {
+            bail!("--reference {}: none of its views is a held-out view of {}", p.display(), data.path.display());
+        }
+        for r in &scores {
+            println!(
+                "{:<14} against the clean reference: PSNR {:6.2} dB (the data set's image: {:.2} dB)",
+                r.view, r.psnr, r.noise_psnr
+            );
+        }
+    }
+    Ok((metrics, scores))
 }
 
 fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
@@ -300,7 +374,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         }
         while eval_at.first().is_some_and(|t| train_s >= *t) {
             let views: Vec<usize> = held_out.iter().copied().take(3).collect();
-            let m = score(&trainer, &data, &views, &a.glass_ids, None)?;
+            let m = score(&trainer, &data, &views, &a.glass_ids, None, None)?;
             let p = EvalPoint {
                 train_seconds: train_s,
                 step: trainer.step,
@@ -321,7 +395,8 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     }
     bar.finish();
     checkpoint::save(&trainer, &ckpt)?;
-    let metrics = score(&trainer, &data, &held_out, &a.glass_ids, Some(&a.out.join("eval")))?;
+    let (metrics, reference_scores) =
+        score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out.join("eval"), a.reference.as_deref())?;
     for m in &metrics {
         println!(
             "{:<14} PSNR {:6.2} dB  SSIM {:.3}  depth MAE glass {}  opaque {}",
@@ -351,6 +426,9 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         mean_psnr: mean(metrics.iter().map(|m| m.psnr)),
         mean_ssim: mean(metrics.iter().map(|m| m.ssim)),
         held_out: metrics,
+        mean_psnr_reference: mean(reference_scores.iter().map(|r| r.psnr)),
+        mean_noise_psnr: mean(reference_scores.iter().map(|r| r.noise_psnr)),
+        reference: reference_scores,
     };
     println!(
         "{} steps in {:.1} s: {:.0} k samples/s (encoding {:.0} %, MLP {:.0} %, marching {:.0} %, other {:.0} %); held-out PSNR {}",
@@ -376,13 +454,18 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let trainer = checkpoint::load(&a.model)?;
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (_, held_out) = data.split(a.holdout_every);
-    let metrics = score(&trainer, &data, &held_out, &a.glass_ids, Some(&a.out))?;
+    let (metrics, reference) = score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out, a.reference.as_deref())?;
     for m in &metrics {
         println!("{:<14} PSNR {:6.2} dB  SSIM {:.3}", m.view, m.psnr, m.ssim);
     }
     let tmp = a.out.join("eval.json.tmp");
     std::fs::write(&tmp, serde_json::to_string_pretty(&metrics)?)?;
     std::fs::rename(&tmp, a.out.join("eval.json"))?;
+    if !reference.is_empty() {
+        let tmp = a.out.join("reference.json.tmp");
+        std::fs::write(&tmp, serde_json::to_string_pretty(&reference)?)?;
+        std::fs::rename(&tmp, a.out.join("reference.json"))?;
+    }
     Ok(())
 }
 

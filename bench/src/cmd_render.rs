@@ -16,6 +16,9 @@ pub struct Args {
     /// Render only the first N views of each rig.
     #[arg(long)]
     views: Option<usize>,
+    /// Then render only the views `nerf train --holdout-every K` holds out (their clean references).
+    #[arg(long)]
+    holdout_every: Option<usize>,
     /// Image width, px (intrinsics scaled; height follows the aspect unless given).
     #[arg(long)]
     width: Option<u32>,
@@ -72,6 +75,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         opts.caustics = renderer::CausticMode::Exact;
     }
     opts.views = args.views;
+    opts.holdout_every = args.holdout_every;
     opts.width = args.width;
     opts.height = args.height;
     opts.rigs = if args.rig == "all" { RigSelection::All } else { RigSelection::Named(args.rig.clone()) };

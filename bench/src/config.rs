@@ -57,10 +57,14 @@ pub struct RenderBudget {
     pub height: Option<u32>,
     /// Samples per pixel (overrides the preset).
     pub spp: Option<u32>,
+    /// Samples per pixel of clean references of the NeRF's held-out views (rendered again with
+    /// independent random numbers; their PSNR measures the NeRF, not the renderer's noise);
+    /// None: no references.
+    pub reference_spp: Option<u32>,
 }
 impl Default for RenderBudget {
     fn default() -> Self {
-        RenderBudget { views: None, width: None, height: None, spp: None }
+        RenderBudget { views: None, width: None, height: None, spp: None, reference_spp: None }
     }
 }
 
@@ -319,9 +323,12 @@ impl BenchConfig {
         {
             bail!("`render.views` = {v} must be at least 2 (the NeRF holds one out)");
         }
-        for (what, v) in
-            [("render.width", self.render.width), ("render.height", self.render.height), ("render.spp", self.render.spp)]
-        {
+        for (what, v) in [
+            ("render.width", self.render.width),
+            ("render.height", self.render.height),
+            ("render.spp", self.render.spp),
+            ("render.reference_spp", self.render.reference_spp),
+        ] {
             if v == Some(0) {
                 bail!("`{what}` must be at least 1");
             }

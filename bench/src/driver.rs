@@ -46,6 +46,8 @@ const TOP_DOWN_SPP: u32 = 16;
 /// Margin of the truth cloud's desk patch around the objects, m.
 const TRUTH_DESK_MARGIN_M: f32 = 0.08;
 
+/// Mixed into the scene seed for the clean references' random numbers.
+const REFERENCE_SEED: u64 = 0x5EF0_5EED;
 /// Mixed into the scene seed for the `truth` method's surface sample.
 const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
 
@@ -190,10 +192,34 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
     // The panoramic views feed the image methods (NeRF, COLMAP); without them only the top-down
     // ground truth (depth and masks for the report) is rendered.
     let views = config.methods.iter().any(|m| matches!(m, Method::Nerf | Method::NerfPrior | Method::Colmap));
-    let render_key = job.stage("render", &format!("{scene_key}|panoramic={views}"), |dir| {
+    let nerf = config.methods.iter().any(|m| matches!(m, Method::Nerf | Method::NerfPrior));
+    let reference_spp = config.render.reference_spp.filter(|_| nerf && config.nerf.holdout_every > 0);
+    let render_key = job.stage("render", &format!("{scene_key}|panoramic={views}|reference={reference_spp:?}"), |dir| {
         let d = path_arg(dir)?;
         if views {
             crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "panoramic"]))?;
+        }
+        if let Some(spp) = reference_spp {
+            // Independent random numbers: a reference sharing the training image's first samples
+            // would flatter its noise PSNR.
+            let seed = (scene.seed ^ REFERENCE_SEED).to_string();
+            let reference = path_arg(&dir.join("reference"))?;
+            let every = config.nerf.holdout_every.to_string();
+            crate::run_cli(&args(&[
+                "render",
+                "--scene",
+                &sj,
+                "--out",
+                &reference,
+                "--rig",
+                "panoramic",
+                "--holdout-every",
+                &every,
+                "--spp",
+                &spp.to_string(),
+                "--seed",
+                &seed,
+            ]))?;
         }
         if scene.rig("top_down").is_some() {
             let spp = TOP_DOWN_SPP.to_string();
@@ -263,6 +289,9 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
         }
         if !glass.is_empty() {
             train.extend(args(&["--glass-ids", &glass.join(",")]));
+        }
+        if reference_spp.is_some() {
+            train.extend(args(&["--reference", &path_arg(&job.dir.join("render/reference/panoramic/transforms.json"))?]));
         }
         let model_json = n.model.as_ref().map(serde_json::to_string).transpose()?;
         if model_json.is_some() {
@@ -350,6 +379,8 @@ fn read_nerf_views(train_json: &Path) -> anyhow::Result<NerfViews> {
         ssim: v["mean_ssim"].as_f64(),
         depth_mae_glass_mm: mean_of(&|m| m["depth_glass"]["mae"].as_f64().map(|x| 1e3 * x)),
         depth_mae_opaque_mm: mean_of(&|m| m["depth_opaque"]["mae"].as_f64().map(|x| 1e3 * x)),
+        psnr_reference_db: v["mean_psnr_reference"].as_f64(),
+        noise_psnr_db: v["mean_noise_psnr"].as_f64(),
         steps: v["steps"].as_u64().unwrap_or(0),
         samples_per_s: v["samples_per_second"].as_f64().unwrap_or(0.0),
     })

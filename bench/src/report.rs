@@ -235,6 +235,8 @@ fn blocks(r: &Results) -> Vec<Block> {
                     s.key.clone(),
                     v.views.to_string(),
                     num(v.psnr_db, 2),
+                    num(v.psnr_reference_db, 2),
+                    num(v.noise_psnr_db, 2),
                     num(v.ssim, 3),
                     num(v.depth_mae_glass_mm, 1),
                     num(v.depth_mae_opaque_mm, 1),
@@ -244,9 +246,20 @@ fn blocks(r: &Results) -> Vec<Block> {
             })
             .collect();
         b.push(Block::Table {
-            head: ["scene", "views", "PSNR (dB)", "SSIM", "depth MAE glass (mm)", "depth MAE opaque (mm)", "steps", "samples/s"]
-                .map(String::from)
-                .to_vec(),
+            head: [
+                "scene",
+                "views",
+                "PSNR (dB)",
+                "PSNR vs clean reference (dB)",
+                "training images' noise PSNR (dB)",
+                "SSIM",
+                "depth MAE glass (mm)",
+                "depth MAE opaque (mm)",
+                "steps",
+                "samples/s",
+            ]
+            .map(String::from)
+            .to_vec(),
             rows,
         });
     }

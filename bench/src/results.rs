@@ -89,6 +89,13 @@ pub struct NerfViews {
     pub depth_mae_glass_mm: Option<f64>,
     /// Mean absolute expected-depth error on opaque pixels, mm.
     pub depth_mae_opaque_mm: Option<f64>,
+    /// Mean PSNR against clean references of the held-out views (`[render] reference_spp`), dB.
+    #[serde(default)]
+    pub psnr_reference_db: Option<f64>,
+    /// Mean PSNR of the data set's held-out images against the same references (the renderer's
+    /// noise at the training sample count), dB.
+    #[serde(default)]
+    pub noise_psnr_db: Option<f64>,
     /// Training steps and samples per second.
     pub steps: u64,
     /// Trained samples per second.

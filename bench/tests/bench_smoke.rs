@@ -37,6 +37,12 @@ fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
     assert!(sensor_glass < sensor_box, "sensor: glass {sensor_glass} vs box {sensor_box}");
     assert!(sensor_glass < nerf_glass, "glass completeness: sensor {sensor_glass} vs NeRF {nerf_glass}");
 
+    // The held-out views' clean references (4× the samples, independent random numbers) are
+    // nearer to the 8-spp images of the same cameras than a 40-step NeRF's renders are.
+    let views = &r["scenes"][0]["nerf_views"];
+    let (psnr, noise) = (views["psnr_reference_db"].as_f64().unwrap(), views["noise_psnr_db"].as_f64().unwrap());
+    assert!(psnr.is_finite() && noise > psnr, "NeRF {psnr} dB vs the images' own noise {noise} dB against the references");
+
     // The report stands alone: tables, and the images inlined in the HTML.
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("Table I") && md.contains("Table II") && md.contains("90.77 %"));

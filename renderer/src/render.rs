@@ -52,6 +52,10 @@ pub struct RenderOptions {
     pub rigs: RigSelection,
     /// Keep only the first N cameras of each rig (the panoramic orbit's prefixes cover its band evenly).
     pub views: Option<usize>,
+    /// Then keep only the views a NeRF trained with this `--holdout-every` holds out (camera
+    /// index i with i mod K = K / 2, as `pipeline::nerf::Dataset::split`): their clean
+    /// references at a higher sample count.
+    pub holdout_every: Option<usize>,
     /// Override the image width, px (intrinsics are scaled; height follows the aspect unless set).
     pub width: Option<u32>,
     /// Override the image height, px.
@@ -72,6 +76,7 @@ impl RenderOptions {
             caustics: CausticMode::Transparent,
             rigs: RigSelection::All,
             views: None,
+            holdout_every: None,
             width: None,
             height: None,
             tile: 16,
@@ -197,7 +202,19 @@ pub fn planned_rigs(scene: &ResolvedScene, opts: &RenderOptions) -> Result<Vec<R
             if n == 0 {
                 return Err(RenderError::InvalidScene(format!("rig `{}` has no camera", r.name)));
             }
-            let cameras: Vec<Camera> = r.cameras[..n].iter().map(|c| resized(c, opts.width, opts.height)).collect();
+            let held_out = |i: usize| opts.holdout_every.is_none_or(|k| k > 0 && i % k == k / 2);
+            let cameras: Vec<Camera> = r.cameras[..n]
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| held_out(*i))
+                .map(|(_, c)| resized(c, opts.width, opts.height))
+                .collect();
+            if cameras.is_empty() {
+                return Err(RenderError::InvalidScene(format!(
+                    "rig `{}`: none of its {n} views is held out with holdout_every {:?}",
+                    r.name, opts.holdout_every
+                )));
+            }
             for c in &cameras {
                 if c.width == 0 || c.height == 0 || !(c.fx > 0.0 && c.fy > 0.0) {
                     return Err(RenderError::InvalidScene(format!(
