@@ -207,6 +207,30 @@ fn a_checkpoint_with_a_zero_width_layer_is_an_error_not_a_panic() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A checkpoint written before `floor_coverage` and `loss` existed was trained in the scene bound
+/// with L2: it loads so, not with the new defaults (which would give its network another bound).
+#[test]
+fn a_checkpoint_from_before_the_floor_bound_keeps_the_scene_bound() {
+    let data = tiny_data([0.5, 0.5, 0.5, 1.0]);
+    let t = Trainer::new(tiny_config(), &data, vec![0, 1]).unwrap();
+    assert_ne!(t.model.bound, t.model.region, "the default bound reaches over the floor");
+    let dir = std::env::temp_dir().join(format!("gg-reliability-old-ckpt-{}", std::process::id()));
+    let path = dir.join("model.ggnerf");
+    checkpoint::save(&t, &path).unwrap();
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    let header = String::from_utf8(bytes[16..16 + n].to_vec()).unwrap();
+    let old = header.replace("\"floor_coverage\":0.9,", "").replace("\"loss\":\"huber\",", "");
+    assert_eq!(old.len() + 36, header.len(), "both fields removed: {header}");
+    bytes.splice(8..16 + n, (old.len() as u64).to_le_bytes().into_iter().chain(old.into_bytes()));
+    std::fs::write(&path, &bytes).unwrap();
+    let loaded = checkpoint::load(&path).unwrap();
+    assert_eq!(loaded.model.bound, loaded.model.region);
+    assert_eq!(loaded.model.config.loss, pipeline::nerf::ColorLoss::L2);
+    assert_eq!(loaded.model.encoding.params, t.model.encoding.params);
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn a_finite_run_trains_through_the_checked_step() {
     let data = tiny_data([0.8, 0.3, 0.2, 1.0]);

@@ -13,7 +13,7 @@
 //! `adam.<name>.v` of each of those, and `grid.density` (decayed max σ, 1/m). The file is written to
 //! a temporary name and renamed.
 use super::data::Aabb;
-use super::model::{NerfConfig, NerfModel};
+use super::model::{ColorLoss, NerfConfig, NerfModel};
 use super::occupancy::OccupancyGrid;
 use super::train::Trainer;
 use crate::error::{PipelineError, Result};
@@ -105,7 +105,16 @@ pub fn load(path: &Path) -> Result<Trainer> {
     }
     let n = u64::from_le_bytes(bytes[8..16].try_into().map_err(|_| bad("header length".into()))?) as usize;
     let json = bytes.get(16..16usize.saturating_add(n)).ok_or_else(|| bad(format!("header of {n} bytes is cut off")))?;
-    let header: Header = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
+    let raw: serde_json::Value = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
+    let mut header: Header = serde_json::from_value(raw.clone()).map_err(|e| bad(format!("header: {e}")))?;
+    // A checkpoint written before these fields existed was trained in the scene bound with the L2
+    // loss; the new defaults would give its network another bound.
+    if raw["config"].get("floor_coverage").is_none() {
+        header.config.floor_coverage = 0.0;
+    }
+    if raw["config"].get("loss").is_none() {
+        header.config.loss = ColorLoss::L2;
+    }
     if header.cameras.len() != header.train_views.len() {
         return Err(bad("header: `cameras` and `train_views` differ in length".into()));
     }

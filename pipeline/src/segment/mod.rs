@@ -21,8 +21,8 @@
 //!    LCCP's criterion with the oriented normals); otherwise they stay apart: two objects
 //!    touching each other, split where the surface turns concave.
 //! 5. The waiting base points join the object of the nearest grown point within [`BASE_REACH`]
-//!    in the footprint (normals are then estimated again over all kept points); objects with concentric footprints of
-//!    similar size are one (a noisy cloud splits a glass into its walls).
+//!    in the footprint (normals are then estimated again over all kept points); objects with
+//!    concentric footprints of similar size are one (a noisy cloud splits a glass into its walls).
 //! 6. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
 //!    are dropped and reported, except that an object whose footprint lies over desk the cloud
 //!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
@@ -212,6 +212,12 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
     if let Some(i) = cloud.points.iter().position(|p| !p.is_finite()) {
         return Err(PipelineError::invalid(format!("cloud point {i}"), format!("non-finite coordinate {:?}", cloud.points[i])));
     }
+    if !(config.base_height >= 0.0 && config.base_height < config.contact_height) {
+        return Err(PipelineError::invalid(
+            "segment.base_height",
+            format!("{} m: must be at least 0 and below contact_height ({} m)", config.base_height, config.contact_height),
+        ));
+    }
     let mut timings = StageTimings::default();
     let mut clock = Instant::now();
     let mut lap = || {
@@ -237,12 +243,6 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         out.unassigned_points = cloud.len() - out.desk_indices.len();
         out.timings.merge = lap();
         return Ok(out);
-    }
-    if !(config.base_height >= 0.0 && config.base_height < config.contact_height) {
-        return Err(PipelineError::invalid(
-            "segment.base_height",
-            format!("{} m: must be at least 0 and below contact_height ({} m)", config.base_height, config.contact_height),
-        ));
     }
     // Bases (between the desk band and `base_height`) join after the growth.
     let (mut candidates, bases): (Vec<usize>, Vec<usize>) =
