@@ -398,3 +398,27 @@ impl BenchConfig {
         self.scenes.iter().flat_map(|s| s.seeds.iter().map(move |&seed| (s.preset.clone(), seed))).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::BenchConfig;
+    use std::path::Path;
+
+    /// Every benchmark config the project ships loads and validates (the dataset and scene specs
+    /// beside them, without `[[scenes]]`, are other formats).
+    #[test]
+    fn every_shipped_bench_config_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let mut loaded = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let is_bench =
+                path.extension().is_some_and(|x| x == "toml") && std::fs::read_to_string(&path).unwrap().contains("[[scenes]]");
+            if is_bench {
+                BenchConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+                loaded.push(path);
+            }
+        }
+        assert!(loaded.len() >= 5, "{loaded:?}");
+    }
+}
