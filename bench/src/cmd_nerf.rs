@@ -108,7 +108,7 @@ struct CloudArgs {
     /// Grid cells along the longest axis of the bound.
     #[arg(long, default_value_t = 256)]
     resolution: usize,
-    /// Keep only points in front of some training camera's first high-weight sample.
+    /// `grid`: keep only points in front of some training camera's first high-weight sample.
     #[arg(long)]
     visible: bool,
     /// Weight of a "high-weight" sample for --visible.
