@@ -231,6 +231,19 @@ fn a_checkpoint_from_before_the_floor_bound_keeps_the_scene_bound() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// `nerf cloud --first-hit-weight nan` (or a weight ≥ 1, which no sample reaches) is an error
+/// naming the setting, before the grid is queried.
+#[test]
+fn a_density_cloud_with_an_impossible_first_hit_weight_is_an_error() {
+    let data = tiny_data([0.5, 0.5, 0.5, 1.0]);
+    let t = Trainer::new(tiny_config(), &data, vec![0, 1]).unwrap();
+    for w in [f32::NAN, 1.0, -0.5] {
+        let cfg = pipeline::nerf::DensityCloudConfig { first_hit_weight: w, visible_only: true, ..Default::default() };
+        let e = pipeline::nerf::density_cloud(&t.model, &t.grid, &t.cameras, &cfg).unwrap_err().to_string();
+        assert!(e.contains("first_hit_weight"), "{w}: {e}");
+    }
+}
+
 #[test]
 fn a_finite_run_trains_through_the_checked_step() {
     let data = tiny_data([0.8, 0.3, 0.2, 1.0]);

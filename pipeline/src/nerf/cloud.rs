@@ -96,6 +96,12 @@ pub fn density_clouds(
     if let Some(bad) = sigmas.iter().find(|s| !s.is_finite() || **s < 0.0) {
         return Err(PipelineError::invalid("sigma", format!("{bad} must be a non-negative number")));
     }
+    if !(cfg.first_hit_weight >= 0.0 && cfg.first_hit_weight < 1.0) {
+        return Err(PipelineError::invalid("first_hit_weight", format!("{}: must be a weight in [0, 1)", cfg.first_hit_weight)));
+    }
+    if !(cfg.margin >= 0.0 && cfg.margin.is_finite()) {
+        return Err(PipelineError::invalid("margin", format!("{} m: must be a finite length ≥ 0", cfg.margin)));
+    }
     if cfg.visible_only && cameras.is_empty() {
         return Err(PipelineError::invalid("cameras", "visible_only needs at least one camera"));
     }
