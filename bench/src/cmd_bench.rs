@@ -3,7 +3,8 @@
 //! - `bench run --config <toml> --out <dir> [--jobs N] [--shard i/n] [--force]`: every scene of
 //!   the config (or the shard's slice of them) through every method; writes `results.json`
 //!   (`results-shard-<i>-of-<n>.json` for a shard), `report.md` and `report.html` into `--out`.
-//! - `bench compare <a/results.json> <b/results.json> [--tolerance T] [--fail-on-regression]`.
+//! - `bench compare <a/results.json> <b/results.json> [--tolerance <figure>=<value>]…
+//!   [--fail-on-regression]`: each figure has its own tolerance in its unit.
 //! - `bench merge --out <dir> <results.json>…`: shards of one config into one results file and report.
 //! - `bench report --results <results.json>`: rewrites the report beside a results file.
 use crate::config::BenchConfig;
@@ -62,9 +63,11 @@ struct CompareArgs {
     before: PathBuf,
     /// The new results.
     after: PathBuf,
-    /// Changes smaller than this (absolute: shares for rates, mm for errors) are not regressions.
-    #[arg(long, default_value_t = 0.05)]
-    tolerance: f64,
+    /// A figure's tolerance, `<figure>=<value>` in the figure's unit (repeatable), e.g.
+    /// `success_rate=0.03` (a share) or `chamfer_mm=1` (mm): a change for the worse within it is no
+    /// regression. Defaults: 0.05 for shares and scores, 0.5 mm for Chamfer, 1 mm for centre error.
+    #[arg(long)]
+    tolerance: Vec<String>,
     /// Exit with status 1 when any figure regressed.
     #[arg(long)]
     fail_on_regression: bool,
@@ -114,14 +117,6 @@ pub fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
     Ok((i, n))
 }
 
-/// Peak resident memory of this process, MB (Linux `VmHWM`; 0 where unknown).
-fn peak_memory_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
-        .map_or(0.0, |kb| kb * 1024.0 / 1e6)
-}
-
 fn run_config(a: RunArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let config = BenchConfig::load(&a.config)?;
@@ -136,9 +131,15 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
     let mine: Vec<(String, u64)> =
         all.iter().enumerate().filter(|(k, _)| k % shard_n == shard_i).map(|(_, s)| s.clone()).collect();
     if mine.is_empty() {
-        bail!("shard {shard_i}/{shard_n} of config {} holds no scene (the config has {})", config.name, all.len());
+        // A job array larger than the scene list: this shard's results are empty, not an error.
+        eprintln!(
+            "note: shard {shard_i}/{shard_n} of config {} holds no scene (the config has {}): writing empty results",
+            config.name,
+            all.len()
+        );
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let _lock = RunLock::acquire(&a.out)?;
     let config_text = serde_json::to_string_pretty(&config)?;
     scenes::mesh::write_atomic(&a.out.join("config.json"), config_text.as_bytes())?;
     eprintln!(
@@ -168,16 +169,19 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
     scenes.sort_by_key(|(k, _)| *k);
     let scenes: Vec<results::SceneResult> = scenes.into_iter().map(|(_, r)| r).collect();
     let summary = results::summarise_scenes(&config.methods, &scenes);
+    let peak_memory_mb = scenes.iter().map(|s| s.peak_memory_mb).fold(crate::cache::peak_memory_mb(), f64::max);
     let res = Results {
         schema_version: results::SCHEMA_VERSION,
         glassgrasp_version: env!("CARGO_PKG_VERSION").into(),
+        revision: env!("GLASSGRASP_REVISION").into(),
+        source_hash: crate::driver::SOURCE_HASH.into(),
         units: results::units(),
         config_hash: crate::cache::key_of(&config.identity()?),
         config,
         shards: vec![format!("{shard_i}/{shard_n}")],
         threads: rayon::current_num_threads(),
         wall_s: t0.elapsed().as_secs_f64(),
-        peak_memory_mb: peak_memory_mb(),
+        peak_memory_mb,
         scenes,
         summary,
     };
@@ -207,7 +211,8 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
             before.config.name, before.config_hash, after.config.name, after.config_hash
         );
     }
-    let changes = results::compare(&before, &after, a.tolerance);
+    let tolerances = results::tolerances(&a.tolerance)?;
+    let changes = results::compare(&before, &after, &tolerances);
     let fmt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     if changes.is_empty() {
         println!("no figure changed");
@@ -223,9 +228,10 @@ fn compare(a: CompareArgs) -> anyhow::Result<()> {
         );
     }
     let regressions = changes.iter().filter(|c| c.regression).count();
-    println!("{} changes, {regressions} regressions (tolerance {})", changes.len(), a.tolerance);
+    let used: Vec<String> = results::FIGURES.iter().map(|f| format!("{} {} {}", f.name, tolerances[f.name], f.unit)).collect();
+    println!("{} changes, {regressions} regressions (tolerances: {})", changes.len(), used.join(", "));
     if a.fail_on_regression && regressions > 0 {
-        bail!("{regressions} figure(s) regressed beyond the tolerance {}", a.tolerance);
+        bail!("{regressions} figure(s) regressed beyond their tolerance");
     }
     Ok(())
 }
@@ -277,6 +283,71 @@ fn copy_figures(from: &Path, to: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The lock of a run folder: `<out>/run.lock` names the process (pid and host) whose run writes
+/// into it; removed when the run ends. A second run into the same folder is refused while that
+/// process lives; a lock left by a process of this host that no longer runs (killed) is taken over.
+struct RunLock {
+    path: PathBuf,
+}
+
+/// This machine's host name (`unknown` where the system does not say).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+impl RunLock {
+    /// Takes the lock of `out`, or says which run holds it.
+    fn acquire(out: &Path) -> anyhow::Result<RunLock> {
+        use std::io::Write;
+        let path = out.join("run.lock");
+        let host = host_name();
+        let mine = format!("pid {} host {host}\n", std::process::id());
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    f.write_all(mine.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+                    return Ok(RunLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    let words: Vec<&str> = text.split_whitespace().collect();
+                    let (pid, holder) = match words.as_slice() {
+                        ["pid", pid, "host", h] => (pid.parse::<u32>().ok(), *h),
+                        _ => (None, ""),
+                    };
+                    // Only a process of this host can be known to be gone (Linux: no /proc/<pid>).
+                    let gone = holder == host
+                        && Path::new("/proc/self").exists()
+                        && pid.is_some_and(|p| !Path::new(&format!("/proc/{p}")).exists());
+                    if !gone {
+                        bail!(
+                            "{} is in use by another benchmark run ({}): two runs must not write one --out. Wait for it to end or choose another --out; if that run is gone (e.g. its machine crashed), delete {}",
+                            out.display(),
+                            if text.trim().is_empty() { "lock file without owner".to_string() } else { text.trim().to_string() },
+                            path.display()
+                        );
+                    }
+                    eprintln!("note: taking over {}, left by {} which no longer runs", path.display(), text.trim());
+                    std::fs::remove_file(&path).with_context(|| format!("removing the stale lock {}", path.display()))?;
+                }
+                Err(e) => return Err(e).with_context(|| format!("creating the lock {}", path.display())),
+            }
+        }
+        bail!("{}: another run took the lock while this one replaced a stale one", path.display())
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        std::fs::remove_file(&self.path).ok();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,5 +357,24 @@ mod tests {
         for bad in ["4/4", "1", "a/2", "0/0"] {
             assert!(parse_shard(bad).unwrap_err().to_string().contains(bad), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_run_folder_is_locked_while_its_run_lives_and_a_dead_runs_lock_is_taken_over() {
+        let out = std::env::temp_dir().join(format!("gg-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let lock = RunLock::acquire(&out).unwrap();
+        let e = RunLock::acquire(&out).err().expect("a second run is refused").to_string();
+        assert!(e.contains(&format!("pid {}", std::process::id())) && e.contains("run.lock"), "{e}");
+        drop(lock);
+        assert!(!out.join("run.lock").exists(), "removed when the run ends");
+        // A pid that cannot be running (beyond Linux's pid_max of 2^22) on this host: stale.
+        std::fs::write(out.join("run.lock"), format!("pid 4294967295 host {}\n", host_name())).unwrap();
+        let lock = RunLock::acquire(&out).expect("a dead run's lock is taken over");
+        drop(lock);
+        // The same pid on another host cannot be checked: refused.
+        std::fs::write(out.join("run.lock"), "pid 4294967295 host elsewhere\n").unwrap();
+        assert!(RunLock::acquire(&out).is_err());
+        std::fs::remove_dir_all(out).ok();
     }
 }

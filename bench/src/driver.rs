@@ -51,8 +51,9 @@ const REFERENCE_SEED: u64 = 0x5EF0_5EED;
 /// Mixed into the scene seed for the `truth` method's surface sample.
 const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
 
-/// The version every cache key includes: a new binary redoes every stage.
-const VERSION: &str = env!("CARGO_PKG_VERSION");
+/// The hash of the binary's source (`bench/build.rs`), which every cache key includes: a binary
+/// built from other source redoes every stage.
+pub const SOURCE_HASH: &str = env!("GLASSGRASP_SOURCE_HASH");
 
 /// The folder of a method under `methods/`.
 pub fn method_dir(m: Method) -> &'static str {
@@ -74,22 +75,37 @@ pub struct SceneJob<'a> {
     label: String,
     force: bool,
     stage_s: BTreeMap<String, f64>,
+    cached: Vec<String>,
+    peak_memory_mb: f64,
 }
 
 impl<'a> SceneJob<'a> {
     /// A job for scene `key` under `out`.
     pub fn new(config: &'a BenchConfig, out: &Path, key: &str, force: bool) -> Self {
-        SceneJob { config, dir: out.join("scenes").join(key), label: key.to_string(), force, stage_s: BTreeMap::new() }
+        SceneJob {
+            config,
+            dir: out.join("scenes").join(key),
+            label: key.to_string(),
+            force,
+            stage_s: BTreeMap::new(),
+            cached: Vec::new(),
+            peak_memory_mb: 0.0,
+        }
     }
 
     /// Runs `produce` as stage `name` (folder `self.dir/name`) unless cached; returns its key.
     fn stage(&mut self, name: &str, inputs: &str, produce: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<String> {
-        let key = cache::key_of(&format!("{VERSION}|{name}|{inputs}"));
+        let key = cache::key_of(&format!("{SOURCE_HASH}|{name}|{inputs}"));
         let dir = self.dir.join(name);
         eprintln!("[{}] {name} …", self.label);
-        let (seconds, ran) = cache::run_stage(&dir, name, &key, self.force, produce)?;
-        eprintln!("[{}] {name}: {} ({seconds:.1} s)", self.label, if ran { "done" } else { "cached" });
-        self.stage_s.insert(name.to_string(), seconds);
+        let run = cache::run_stage(&dir, name, &key, self.force, produce)?;
+        let how = if run.ran { "done" } else { "cached, when it ran" };
+        eprintln!("[{}] {name}: {how} ({:.1} s)", self.label, run.seconds);
+        self.stage_s.insert(name.to_string(), run.seconds);
+        self.peak_memory_mb = self.peak_memory_mb.max(run.peak_memory_mb);
+        if !run.ran {
+            self.cached.push(name.to_string());
+        }
         Ok(key)
     }
 
@@ -126,6 +142,8 @@ pub fn run_scene(config: &BenchConfig, out: &Path, preset: &str, seed: u64, forc
         seed,
         objects: Vec::new(),
         stage_s: BTreeMap::new(),
+        cached_stages: Vec::new(),
+        peak_memory_mb: 0.0,
         nerf_views: None,
         sigma_sweep: Vec::new(),
         methods: Vec::new(),
@@ -175,6 +193,8 @@ pub fn run_scene(config: &BenchConfig, out: &Path, preset: &str, seed: u64, forc
         }
     }
     result.stage_s = job.stage_s.iter().filter(|(k, _)| !k.starts_with("methods/")).map(|(k, v)| (k.clone(), *v)).collect();
+    result.cached_stages = job.cached;
+    result.peak_memory_mb = job.peak_memory_mb;
     result
 }
 

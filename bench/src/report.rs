@@ -71,8 +71,10 @@ fn blocks(r: &Results) -> Vec<Block> {
     let mut b = Vec::new();
     b.push(Block::Heading(1, format!("glassgrasp benchmark: {}", r.config.name)));
     b.push(Block::Para(format!(
-        "glassgrasp {} · schema {} · config hash `{}` · shards {} · {} scene(s), {} failed · {} method run(s) failed · {} threads · wall time {:.1} min · peak memory {:.0} MB",
+        "glassgrasp {} (revision `{}`, source `{}`) · schema {} · config hash `{}` · shards {} · {} scene(s), {} failed · {} method run(s) failed · {} threads · {}",
         r.glassgrasp_version,
+        r.revision,
+        r.source_hash,
         r.schema_version,
         r.config_hash,
         r.shards.join(", "),
@@ -80,8 +82,7 @@ fn blocks(r: &Results) -> Vec<Block> {
         r.summary.failed_scenes,
         r.summary.failed_methods,
         r.threads,
-        r.wall_s / 60.0,
-        r.peak_memory_mb
+        time_line(r)
     )));
     let mut methods = String::from(
         "Methods, each followed by the same segmentation, pose, grasp prediction and execution in the MuJoCo twin (UR3e + Robotiq 2F-85, ",
@@ -441,6 +442,19 @@ pub fn tables_text(r: &Results) -> String {
             num(row.score_max, 3)
         );
     }
-    s += &format!("wall time {:.1} min, peak memory {:.0} MB\n", r.wall_s / 60.0, r.peak_memory_mb);
+    s += &time_line(r);
+    s += "\n";
     s
+}
+
+/// This run's wall time, what the stages took when they ran (cached ones included) and the
+/// peak memory.
+fn time_line(r: &Results) -> String {
+    let cached: usize = r.scenes.iter().map(|s| s.cached_stages.len()).sum();
+    let computed: f64 = r.summary.stage_s.values().sum();
+    let mut line = format!("wall time {:.1} min", r.wall_s / 60.0);
+    if cached > 0 {
+        line += &format!(" ({cached} stages reused from the cache; the stages took {:.1} min when they ran)", computed / 60.0);
+    }
+    line + &format!(", peak memory {:.0} MB", r.peak_memory_mb)
 }

@@ -19,6 +19,13 @@ pub struct Results {
     pub schema_version: u32,
     /// Version of the `glassgrasp` binary that wrote the file.
     pub glassgrasp_version: String,
+    /// The git commit the binary was built from (`+dirty`: with uncommitted changes; `unknown`
+    /// outside a git checkout).
+    #[serde(default)]
+    pub revision: String,
+    /// Hash of the binary's source, which every stage's cache key includes (see `bench/build.rs`).
+    #[serde(default)]
+    pub source_hash: String,
     /// What the unit suffixes mean.
     pub units: BTreeMap<String, String>,
     /// The config, as run.
@@ -29,9 +36,10 @@ pub struct Results {
     pub shards: Vec<String>,
     /// Worker threads of the run (the rayon pool).
     pub threads: usize,
-    /// Wall time of the run (sum over merged shards), s.
+    /// Wall time of this run (sum over merged shards), s: short where stages were cached.
     pub wall_s: f64,
-    /// Peak resident memory of the run's process (maximum over merged shards), MB.
+    /// Peak resident memory, MB: the maximum of this run's process and of the processes that ran
+    /// the cached stages when they ran (maximum over merged shards).
     pub peak_memory_mb: f64,
     /// One entry per scene, in config order.
     pub scenes: Vec<SceneResult>,
@@ -66,6 +74,14 @@ pub struct SceneResult {
     /// Wall time of each shared stage (scene, render, nerf, …), s; cached stages report the time
     /// they took when they ran.
     pub stage_s: BTreeMap<String, f64>,
+    /// The stages of this scene (shared and `methods/<method>/<stage>`) whose cached output this
+    /// run reused instead of running them.
+    #[serde(default)]
+    pub cached_stages: Vec<String>,
+    /// Peak resident memory of the process at the end of this scene's stages, as measured when
+    /// each ran, MB.
+    #[serde(default)]
+    pub peak_memory_mb: f64,
     /// NeRF held-out view quality (None without a NeRF method or when training failed).
     pub nerf_views: Option<NerfViews>,
     /// Completeness of the glass objects vs the density threshold (the `nerf.sigma_sweep`).
@@ -413,9 +429,13 @@ impl Results {
     pub fn load(path: &Path) -> anyhow::Result<Results> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        let version = v.get("schema_version").and_then(|x| x.as_u64());
-        if version != Some(SCHEMA_VERSION as u64) {
-            bail!("{}: schema_version {version:?}, this glassgrasp reads {SCHEMA_VERSION}", path.display());
+        match v.get("schema_version") {
+            Some(x) if x.as_u64() == Some(SCHEMA_VERSION as u64) => {}
+            Some(x) => bail!(
+                "{}: schema_version {x}, but this glassgrasp reads results of schema {SCHEMA_VERSION} only (rerun the benchmark with this binary, or compare with the glassgrasp that wrote it)",
+                path.display()
+            ),
+            None => bail!("{}: no `schema_version` field: not a glassgrasp results file", path.display()),
         }
         serde_json::from_value(v).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
     }
@@ -458,6 +478,15 @@ impl Results {
                     first.config_hash
                 );
             }
+            if r.source_hash != first.source_hash {
+                bail!(
+                    "{name} was run by a glassgrasp built from other source ({} at {}) than {first_name} ({} at {}): shards merge only from one binary",
+                    r.source_hash,
+                    r.revision,
+                    first.source_hash,
+                    first.revision
+                );
+            }
             for s in &r.scenes {
                 if by_key.insert(s.key.clone(), s.clone()).is_some() {
                     bail!("scene {} is in more than one input ({name} and another)", s.key);
@@ -479,6 +508,8 @@ impl Results {
         Ok(Results {
             schema_version: SCHEMA_VERSION,
             glassgrasp_version: first.glassgrasp_version.clone(),
+            revision: first.revision.clone(),
+            source_hash: first.source_hash.clone(),
             units: units(),
             config: first.config.clone(),
             config_hash: first.config_hash.clone(),
@@ -513,21 +544,63 @@ pub struct Change {
     pub regression: bool,
 }
 
-/// Compares the tables of two results. A figure regresses when it gets worse by more than
-/// `tolerance` (absolute, in the figure's unit for errors; shares for rates), or disappears.
-pub fn compare(a: &Results, b: &Results, tolerance: f64) -> Vec<Change> {
-    // (name, getter, higher is better)
-    type Getter = fn(&KindSummary) -> Option<f64>;
-    let figures: [(&'static str, Getter, bool); 8] = [
-        ("success_rate", |r| r.success_rate, true),
-        ("fscore@5mm", |r| r.fscore.get(1).copied(), true),
-        ("completeness@5mm", |r| r.completeness.get(1).copied(), true),
-        ("chamfer_mm", |r| r.chamfer_mm, false),
-        ("iou", |r| r.iou, true),
-        ("centre_error_mm", |r| r.centre_error_mm, false),
-        ("score_max", |r| r.score_max, true),
-        ("ap", |r| r.ap, true),
-    ];
+/// A figure of the summary rows that `bench compare` checks.
+pub struct Figure {
+    /// Name, as `bench compare` prints it and `--tolerance <name>=<value>` names it.
+    pub name: &'static str,
+    /// Unit of the figure and of its tolerance.
+    pub unit: &'static str,
+    /// Whether a higher value is better.
+    pub higher_is_better: bool,
+    /// Default tolerance: a change for the worse within it is no regression, in `unit`.
+    pub tolerance: f64,
+    /// The figure of a row.
+    pub get: fn(&KindSummary) -> Option<f64>,
+}
+
+/// The figures `bench compare` checks, each with its unit and default tolerance.
+pub const FIGURES: [Figure; 8] = [
+    Figure { name: "success_rate", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.success_rate },
+    Figure { name: "fscore@5mm", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.fscore.get(1).copied() },
+    Figure {
+        name: "completeness@5mm",
+        unit: "share",
+        higher_is_better: true,
+        tolerance: 0.05,
+        get: |r| r.completeness.get(1).copied(),
+    },
+    Figure { name: "chamfer_mm", unit: "mm", higher_is_better: false, tolerance: 0.5, get: |r| r.chamfer_mm },
+    Figure { name: "iou", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.iou },
+    Figure { name: "centre_error_mm", unit: "mm", higher_is_better: false, tolerance: 1.0, get: |r| r.centre_error_mm },
+    Figure { name: "score_max", unit: "score (1.1 − μ)", higher_is_better: true, tolerance: 0.05, get: |r| r.score_max },
+    Figure { name: "ap", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.ap },
+];
+
+/// The tolerance of every figure: the defaults of [`FIGURES`] with `overrides`
+/// (`<figure>=<value>`, in the figure's unit) applied. Unknown figures and negative or
+/// non-finite values are errors.
+pub fn tolerances(overrides: &[String]) -> anyhow::Result<BTreeMap<&'static str, f64>> {
+    let mut t: BTreeMap<&'static str, f64> = FIGURES.iter().map(|f| (f.name, f.tolerance)).collect();
+    let names = || FIGURES.iter().map(|f| f.name).collect::<Vec<_>>().join(", ");
+    for o in overrides {
+        let Some((name, value)) = o.split_once('=') else {
+            bail!("--tolerance {o:?}: expected <figure>=<value>, e.g. success_rate=0.03 (figures: {})", names())
+        };
+        let Some(f) = FIGURES.iter().find(|f| f.name == name.trim()) else {
+            bail!("--tolerance {o:?}: no figure {:?} (figures: {})", name.trim(), names())
+        };
+        let v: f64 = value.trim().parse().with_context(|| format!("--tolerance {o:?}: {:?} is not a number", value.trim()))?;
+        if !v.is_finite() || v < 0.0 {
+            bail!("--tolerance {o:?}: the tolerance must be a finite value ≥ 0 ({})", f.unit);
+        }
+        t.insert(f.name, v);
+    }
+    Ok(t)
+}
+
+/// Compares the tables of two results. A figure regresses when it gets worse by more than its
+/// tolerance (`tolerances`, in the figure's unit; see [`FIGURES`]), or disappears.
+pub fn compare(a: &Results, b: &Results, tolerances: &BTreeMap<&'static str, f64>) -> Vec<Change> {
     let mut out = Vec::new();
     let find =
         |r: &Results, method: Method, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
@@ -537,12 +610,13 @@ pub fn compare(a: &Results, b: &Results, tolerance: f64) -> Vec<Change> {
     keys.dedup();
     for (method, kind) in keys {
         let (ra, rb) = (find(a, method, &kind), find(b, method, &kind));
-        for (figure, get, higher_better) in figures {
-            let before = ra.as_ref().and_then(get);
-            let after = rb.as_ref().and_then(get);
+        for f in &FIGURES {
+            let tolerance = tolerances.get(f.name).copied().unwrap_or(f.tolerance);
+            let before = ra.as_ref().and_then(f.get);
+            let after = rb.as_ref().and_then(f.get);
             let regression = match (before, after) {
                 (Some(x), Some(y)) => {
-                    if higher_better {
+                    if f.higher_is_better {
                         y < x - tolerance
                     } else {
                         y > x + tolerance
@@ -552,7 +626,7 @@ pub fn compare(a: &Results, b: &Results, tolerance: f64) -> Vec<Change> {
                 _ => false,
             };
             if before != after {
-                out.push(Change { row: format!("{}/{kind}", method.name()), figure, before, after, regression });
+                out.push(Change { row: format!("{}/{kind}", method.name()), figure: f.name, before, after, regression });
             }
         }
     }
@@ -607,6 +681,8 @@ mod tests {
         let results = |rate: f64| Results {
             schema_version: SCHEMA_VERSION,
             glassgrasp_version: "t".into(),
+            revision: "r".into(),
+            source_hash: "s".into(),
             units: units(),
             config: toml::from_str("name = \"t\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n").unwrap(),
             config_hash: "h".into(),
@@ -617,13 +693,27 @@ mod tests {
             scenes: Vec::new(),
             summary: Summary { rows: vec![row(rate)], ..Default::default() },
         };
-        let c = compare(&results(0.8), &results(0.78), 0.05);
+        let defaults = tolerances(&[]).unwrap();
+        let c = compare(&results(0.8), &results(0.78), &defaults);
         assert_eq!(c.len(), 1);
-        assert!(!c[0].regression, "a 2-point drop is within a 5-point tolerance");
-        let c = compare(&results(0.8), &results(0.7), 0.05);
+        assert!(!c[0].regression, "a 2-point drop is within the default 5-point tolerance");
+        let c = compare(&results(0.8), &results(0.7), &defaults);
         assert!(c[0].regression);
-        let c = compare(&results(0.7), &results(0.8), 0.05);
+        let c = compare(&results(0.7), &results(0.8), &defaults);
         assert!(!c[0].regression, "an improvement is no regression");
-        assert!(compare(&results(0.8), &results(0.8), 0.0).is_empty());
+        let strict = tolerances(&["success_rate=0.01".into()]).unwrap();
+        assert!(compare(&results(0.8), &results(0.78), &strict)[0].regression, "2 points beyond a 1-point tolerance");
+        assert!(compare(&results(0.8), &results(0.8), &strict).is_empty());
+    }
+
+    #[test]
+    fn each_figure_has_its_own_tolerance_in_its_unit() {
+        let t = tolerances(&["chamfer_mm=2".into(), "iou = 0.1".into()]).unwrap();
+        assert_eq!((t["chamfer_mm"], t["iou"], t["success_rate"]), (2.0, 0.1, 0.05));
+        assert_eq!(FIGURES.iter().find(|f| f.name == "chamfer_mm").unwrap().unit, "mm");
+        for (bad, named) in [("speed=1", "speed"), ("chamfer_mm", "<figure>=<value>"), ("iou=-1", "≥ 0"), ("iou=x", "\"x\"")] {
+            let e = tolerances(&[bad.into()]).unwrap_err().to_string();
+            assert!(e.contains(named), "{bad}: {e}");
+        }
     }
 }

@@ -77,7 +77,9 @@ fn truth_config(dir: &Path) -> PathBuf {
 fn figures(r: &Value) -> Value {
     let mut scenes = r["scenes"].clone();
     for s in scenes.as_array_mut().unwrap() {
-        s.as_object_mut().unwrap().remove("stage_s");
+        for timing in ["stage_s", "cached_stages", "peak_memory_mb"] {
+            s.as_object_mut().unwrap().remove(timing);
+        }
         for m in s["methods"].as_array_mut().unwrap() {
             m.as_object_mut().unwrap().remove("stage_s");
         }
@@ -118,6 +120,65 @@ fn a_run_killed_after_its_first_stage_resumes_to_the_same_results() {
     assert!(o.status.success(), "{stderr}");
     assert!(stderr.contains("[tiny-7] scene: cached"), "the finished stage is reused:\n{stderr}");
     assert_eq!(figures(&read(&cut.join("results.json"))), figures(&read(&whole.join("results.json"))));
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
+fn a_cached_stage_whose_output_was_damaged_is_redone_and_a_cached_run_reports_the_measured_times() {
+    let base = tmp("cache");
+    let config = truth_config(&base);
+    let out = base.join("run");
+    let first = common::bench_run(&config, &out);
+    assert_eq!(first["scenes"][0]["cached_stages"], serde_json::json!([]), "a fresh run reuses nothing");
+    assert!(first["revision"].as_str().is_some_and(|r| !r.is_empty()) && first["source_hash"].as_str().unwrap().len() == 16);
+
+    // Everything cached: the stage times are those measured when the stages ran, and the run says
+    // which stages it reused.
+    let again = common::bench_run(&config, &out);
+    let cached: Vec<&str> = again["scenes"][0]["cached_stages"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert!(cached.contains(&"scene") && cached.contains(&"truth") && cached.contains(&"methods/truth/twin"), "{cached:?}");
+    assert_eq!(again["scenes"][0]["stage_s"], first["scenes"][0]["stage_s"]);
+    assert_eq!(again["scenes"][0]["peak_memory_mb"], first["scenes"][0]["peak_memory_mb"]);
+    assert!(again["peak_memory_mb"].as_f64().unwrap() >= first["scenes"][0]["peak_memory_mb"].as_f64().unwrap());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("stages reused from the cache"), "{report}");
+
+    // A truncated cloud under an intact stamp: that stage is redone, and the results are the same.
+    let cloud = out.join("scenes/tiny-7/truth/cloud.ply");
+    let bytes = std::fs::read(&cloud).unwrap();
+    std::fs::write(&cloud, &bytes[..bytes.len() / 2]).unwrap();
+    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("not reusing its cached output") && stderr.contains("cloud.ply"), "{stderr}");
+    assert!(stderr.contains("[tiny-7] truth: done"), "{stderr}");
+    assert_eq!(std::fs::read(&cloud).unwrap(), bytes, "the stage wrote its cloud again");
+    assert_eq!(figures(&read(&out.join("results.json"))), figures(&first));
+    std::fs::remove_dir_all(&base).ok();
+}
+
+#[test]
+fn a_second_run_into_a_folder_in_use_is_refused_and_an_empty_shard_writes_empty_results() {
+    let base = tmp("lock");
+    let config = truth_config(&base);
+    let out = base.join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    // This test process is alive: its lock holds.
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map(|h| h.trim().to_string()).unwrap_or("unknown".into());
+    std::fs::write(out.join("run.lock"), format!("pid {} host {host}\n", std::process::id())).unwrap();
+    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a locked folder was written");
+    assert!(stderr.contains("in use by another benchmark run") && stderr.contains(&format!("pid {}", std::process::id())), "{stderr}");
+    assert!(!out.join("scenes").exists(), "refused before any work");
+    std::fs::remove_file(out.join("run.lock")).unwrap();
+
+    // A Slurm array larger than the scene list: the extra shard succeeds with no scenes.
+    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).args(["--shard", "3/4"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = read(&out.join("results-shard-3-of-4.json"));
+    assert_eq!(r["scenes"], serde_json::json!([]));
+    assert!(!out.join("run.lock").exists(), "the lock goes with the run");
     std::fs::remove_dir_all(&base).ok();
 }
 
