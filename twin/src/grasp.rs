@@ -175,7 +175,10 @@ pub fn parse_npy(bytes: &[u8]) -> std::result::Result<Array2, String> {
         return Err("Fortran-order arrays are not supported (save with C order)".into());
     }
     let shape = field("shape")?;
-    let shape = &shape[1..shape.find(')').ok_or("malformed shape")?];
+    let shape = shape
+        .strip_prefix('(')
+        .and_then(|s| s.find(')').map(|end| &s[..end]))
+        .ok_or_else(|| format!("malformed shape `{}` (expected `(rows, cols)`)", shape.split('}').next().unwrap_or(shape).trim()))?;
     let dims: Vec<usize> = shape
         .split(',')
         .map(str::trim)
@@ -188,9 +191,9 @@ pub fn parse_npy(bytes: &[u8]) -> std::result::Result<Array2, String> {
         _ => return Err(format!("array has shape {dims:?}, expected 2 dimensions (n, {GRASP_ROW_LEN})")),
     };
     let body = &bytes[start + header_len..];
-    let n = rows.checked_mul(cols).ok_or("shape overflows")?;
-    if body.len() != n * elem {
-        return Err(format!("data holds {} bytes, the shape ({rows}, {cols}) needs {}", body.len(), n * elem));
+    let needed = rows.checked_mul(cols).and_then(|n| n.checked_mul(elem)).ok_or("shape overflows")?;
+    if body.len() != needed {
+        return Err(format!("data holds {} bytes, the shape ({rows}, {cols}) needs {needed}", body.len()));
     }
     let data = if elem == 8 {
         body.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8-byte chunk"))).collect()
@@ -356,5 +359,18 @@ mod tests {
         let msg = read_grasps(&dir.join("missing.npy")).unwrap_err().to_string();
         assert!(msg.contains("missing.npy"));
         std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn a_malformed_npy_shape_is_an_error_not_a_panic() {
+        // Found by bench/tests/fuzz_readers.rs: `')'` right after the key used to panic on a slice.
+        for shape in [")3, 17)", "3, 17)", "(3, 17", "(18446744073709551615, 17)"] {
+            let header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}\n");
+            let mut b = b"\x93NUMPY\x01\x00".to_vec();
+            b.extend_from_slice(&(header.len() as u16).to_le_bytes());
+            b.extend_from_slice(header.as_bytes());
+            let e = parse_npy(&b).unwrap_err();
+            assert!(e.contains("shape"), "{shape}: {e}");
+        }
     }
 }
