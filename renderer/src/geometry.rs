@@ -3,26 +3,44 @@
 //!
 //! obvhs reports hits by slot in `bvh.primitive_indices`; the triangles and their per-triangle
 //! data are reordered into that slot order once at build time so the callback indexes them
-//! directly. Barycentrics come from our own Möller–Trumbore test (the same convention as
-//! `RtTriangle::compute_barycentric`: P = (1 − u − v) v0 + u v1 + v v2).
+//! directly. The triangle test is watertight (Woop, Benthin & Wald 2013): a ray through a shared
+//! edge or vertex of a closed mesh hits one of its triangles, never neither. Barycentrics follow
+//! `RtTriangle::compute_barycentric`: P = (1 − u − v) v0 + u v1 + v v2.
+//!
+//! obvhs 0.4's node test floors a box's entry distance at [`OBVHS_BOX_FLOOR`] whatever the ray's
+//! `tmin`, so a box the ray leaves closer than that is culled with every triangle in it (a desk
+//! 10 µm under a glass bottom). Queries therefore start the obvhs ray [`ORIGIN_SETBACK`] behind
+//! the true origin and accept only hits beyond it: every surface at t > 0 is then farther than
+//! the floor. Its slab test is not conservative either (a ray through a vertex on a box face can
+//! miss the box by rounding), so the boxes the BVH is built over are the triangles' bounds
+//! padded by [`box_padding`].
 use glam::{Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
-    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
+    aabb::Aabb,
+    cwbvh::{CwBvh, builder::build_cwbvh},
     ray::{Ray, RayHit},
-    triangle::Triangle,
 };
 use scenes::TriMesh;
 use std::time::Duration;
 
-/// One triangle prepared for intersection, world frame (m).
+/// One triangle, its corners exactly as in the mesh (shared corners stay bit-identical, which
+/// the watertight test relies on), world frame (m).
 #[derive(Debug, Clone, Copy)]
 struct Tri {
-    v0: Vec3A,
-    /// v1 − v0.
-    e1: Vec3A,
-    /// v2 − v0.
-    e2: Vec3A,
+    v: [Vec3A; 3],
+}
+
+/// obvhs 0.4's floor on a box's entry distance (`cwbvh::node::EPSILON`), m.
+pub const OBVHS_BOX_FLOOR: f32 = 1e-4;
+/// How far behind its origin a query's obvhs ray starts, m: ten times [`OBVHS_BOX_FLOOR`].
+pub const ORIGIN_SETBACK: f32 = 10.0 * OBVHS_BOX_FLOOR;
+
+/// Padding of a triangle's bounding box in the BVH, m: 10 µm plus 10⁻⁵ of its largest
+/// coordinate, far above the slab test's rounding for rays up to tens of metres long and far
+/// below any object's size.
+pub fn box_padding(lo: Vec3, hi: Vec3) -> f32 {
+    1e-5 + 1e-5 * lo.abs().max(hi.abs()).max_element()
 }
 
 /// Shading data of one triangle.
@@ -70,7 +88,7 @@ impl Geometry {
     /// Builds the BVH over `meshes` (world frame), where `meshes[i]` belongs to instance `i`.
     /// Degenerate (zero-area) triangles are dropped. Returns `None` when there is no triangle.
     pub fn build(meshes: &[&TriMesh]) -> Option<Self> {
-        let mut obvhs_tris = Vec::new();
+        let mut boxes = Vec::new();
         let mut tris = Vec::new();
         let mut data = Vec::new();
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
@@ -88,15 +106,17 @@ impl Geometry {
                     let n = n.normalize_or_zero();
                     if n == Vec3::ZERO { ng } else { n }
                 });
-                obvhs_tris.push(Triangle { v0: a.into(), v1: b.into(), v2: c.into() });
-                tris.push(Tri { v0: a.into(), e1: (b - a).into(), e2: (c - a).into() });
+                let (tlo, thi) = (a.min(b).min(c), a.max(b).max(c));
+                let pad = Vec3::splat(box_padding(tlo, thi));
+                boxes.push(Aabb::new((tlo - pad).into(), (thi + pad).into()));
+                tris.push(Tri { v: [a.into(), b.into(), c.into()] });
                 data.push(TriData { instance: inst as u32, normals, ng });
             }
         }
         if tris.is_empty() {
             return None;
         }
-        let bvh = build_cwbvh_from_tris(&obvhs_tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let bvh = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut Duration::default());
         let tris = bvh.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
         let data = bvh.primitive_indices.iter().map(|&i| data[i as usize]).collect();
         Some(Geometry { bvh, tris, data, bounds: (lo, hi) })
@@ -117,14 +137,14 @@ impl Geometry {
 
     /// Closest hit along `origin + t dir`, t ∈ (0, tmax), ignoring triangle `skip`.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tmax: f32, skip: u32) -> Option<Hit> {
-        let ray = make_ray(origin, dir, tmax);
+        let (ray, wt) = make_ray(origin, dir, tmax);
         let mut hit = RayHit::none();
         let mut best = (0.0f32, 0.0f32);
         let found = self.bvh.ray_traverse(ray, &mut hit, |r, id| {
             if id as u32 == skip {
                 return f32::INFINITY;
             }
-            match intersect_tri(&self.tris[id], r) {
+            match wt.intersect(&self.tris[id], r.tmin, r.tmax) {
                 Some((t, u, v)) if t < r.tmax => {
                     best = (u, v);
                     t
@@ -139,10 +159,10 @@ impl Geometry {
         let (tri, d) = (&self.tris[slot], &self.data[slot]);
         let (u, v) = best;
         let w = 1.0 - u - v;
-        let (v0, v1, v2) = (Vec3::from(tri.v0), Vec3::from(tri.v0 + tri.e1), Vec3::from(tri.v0 + tri.e2));
+        let [v0, v1, v2] = tri.v.map(Vec3::from);
         let p = w * v0 + u * v1 + v * v2;
         // Rounding error of the barycentric interpolation (pbrt-v4's γ7 bound, doubled for the
-        // non-watertight barycentrics) — it scales with the coordinates' magnitude.
+        // single-precision barycentrics) — it scales with the coordinates' magnitude.
         let p_err = ((w * v0).abs() + (u * v1).abs() + (v * v2).abs()) * (2.0 * gamma(7));
         let mut ns = (w * d.normals[0] + u * d.normals[1] + v * d.normals[2]).normalize_or_zero();
         if ns == Vec3::ZERO {
@@ -151,18 +171,18 @@ impl Geometry {
         if ns.dot(d.ng) < 0.0 {
             ns = -ns;
         }
-        Some(Hit { t: hit.t, p, p_err, ng: d.ng, ns, instance: d.instance, prim: slot as u32 })
+        Some(Hit { t: hit.t - ORIGIN_SETBACK, p, p_err, ng: d.ng, ns, instance: d.instance, prim: slot as u32 })
     }
 
     /// True when nothing blocks the open segment `origin + t dir`, t ∈ (0, tmax), ignoring
     /// triangle `skip`.
     pub fn unoccluded(&self, origin: Vec3, dir: Vec3, tmax: f32, skip: u32) -> bool {
-        let ray = make_ray(origin, dir, tmax);
+        let (ray, wt) = make_ray(origin, dir, tmax);
         self.bvh.ray_traverse_miss(ray, |r, id| {
             if id as u32 == skip {
                 return f32::INFINITY;
             }
-            match intersect_tri(&self.tris[id], r) {
+            match wt.intersect(&self.tris[id], r.tmin, r.tmax) {
                 Some((t, _, _)) => t,
                 None => f32::INFINITY,
             }
@@ -170,12 +190,89 @@ impl Geometry {
     }
 }
 
-/// An obvhs ray. Negative zeros in the direction are made positive: obvhs picks the near box
+/// The obvhs ray of a query and its watertight-test setup: it starts [`ORIGIN_SETBACK`] behind
+/// `origin` (so `t` along it is the query's t plus the setback) and accepts t ∈ (setback,
+/// tmax + setback]. Negative zeros in the direction are made positive: obvhs picks the near box
 /// plane by `direction < 0` but inverts −0 to −1/ε, so a −0 component (e.g. from `-Vec3::Z`)
 /// makes the traversal miss every box.
 #[inline(always)]
-fn make_ray(origin: Vec3, dir: Vec3, tmax: f32) -> Ray {
-    Ray::new(origin.into(), (dir + Vec3::ZERO).into(), 0.0, tmax)
+fn make_ray(origin: Vec3, dir: Vec3, tmax: f32) -> (Ray, WatertightRay) {
+    let dir = dir + Vec3::ZERO;
+    let start = origin - ORIGIN_SETBACK * dir;
+    let ray = Ray::new(start.into(), dir.into(), ORIGIN_SETBACK, tmax + ORIGIN_SETBACK);
+    (ray, WatertightRay::new(start.into(), dir.into()))
+}
+
+/// A ray prepared for the watertight triangle test (Woop, Benthin & Wald 2013): the shear that
+/// maps the ray to the +z axis through the origin, as three rows applied to a corner's offset
+/// from the origin. Corners shared by two triangles map to the same point, so their edge
+/// functions agree exactly.
+#[derive(Debug, Clone, Copy)]
+struct WatertightRay {
+    origin: Vec3A,
+    /// Rows of the shear: x' = r·sx, y' = r·sy, z' = r·sz for a corner offset r.
+    sx: Vec3A,
+    sy: Vec3A,
+    sz: Vec3A,
+}
+
+impl WatertightRay {
+    fn new(origin: Vec3A, dir: Vec3A) -> Self {
+        let a = dir.abs();
+        // kz: the axis of the direction's largest component; kx, ky the other two.
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        // Keep the winding: a negative major component mirrors the projected plane.
+        if dir[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let row = |pairs: [(usize, f32); 2]| {
+            let mut r = Vec3A::ZERO;
+            for (k, v) in pairs {
+                r[k] += v;
+            }
+            r
+        };
+        let sx = row([(kx, 1.0), (kz, -dir[kx] / dir[kz])]);
+        let sy = row([(ky, 1.0), (kz, -dir[ky] / dir[kz])]);
+        let sz = row([(kz, 1.0 / dir[kz]), (kx, 0.0)]);
+        WatertightRay { origin, sx, sy, sz }
+    }
+
+    /// (t, u, v) of the hit with `tri` for t in (tmin, tmax], where P = (1 − u − v) v0 + u v1 + v v2.
+    #[inline(always)]
+    fn intersect(&self, tri: &Tri, tmin: f32, tmax: f32) -> Option<(f32, f32, f32)> {
+        let rel = tri.v.map(|v| v - self.origin);
+        // Corners in the ray's sheared frame (the ray is the +z axis through the origin).
+        let [(ax, ay), (bx, by), (cx, cy)] = rel.map(|r| (r.dot(self.sx), r.dot(self.sy)));
+        // Scaled barycentrics: edge functions of the edges opposite v0, v1, v2.
+        let mut e0 = cx * by - cy * bx;
+        let mut e1 = ax * cy - ay * cx;
+        let mut e2 = bx * ay - by * ax;
+        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            // On an edge in single precision: decide in double (the products are exact there).
+            let d = |x: f32| x as f64;
+            e0 = (d(cx) * d(by) - d(cy) * d(bx)) as f32;
+            e1 = (d(ax) * d(cy) - d(ay) * d(cx)) as f32;
+            e2 = (d(bx) * d(ay) - d(by) * d(ax)) as f32;
+        }
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return None;
+        }
+        let det = e0 + e1 + e2;
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let t_scaled = e0 * rel[0].dot(self.sz) + e1 * rel[1].dot(self.sz) + e2 * rel[2].dot(self.sz);
+        let t = t_scaled / det;
+        (t > tmin && t <= tmax).then(|| (t, e1 / det, e2 / det))
+    }
 }
 
 /// γ_n = n ε / (1 − n ε) with ε = f32::EPSILON / 2 (Higham's bound on n rounded operations).
@@ -183,29 +280,6 @@ fn make_ray(origin: Vec3, dir: Vec3, tmax: f32) -> Ray {
 pub fn gamma(n: u32) -> f32 {
     let e = n as f32 * f32::EPSILON * 0.5;
     e / (1.0 - e)
-}
-
-/// Möller–Trumbore ray/triangle test; returns (t, u, v) with t in (ray.tmin, ray.tmax].
-#[inline(always)]
-fn intersect_tri(tri: &Tri, ray: &Ray) -> Option<(f32, f32, f32)> {
-    let pvec = ray.direction.cross(tri.e2);
-    let det = tri.e1.dot(pvec);
-    if det == 0.0 || !det.is_finite() {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let tvec = ray.origin - tri.v0;
-    let u = tvec.dot(pvec) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qvec = tvec.cross(tri.e1);
-    let v = ray.direction.dot(qvec) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = tri.e2.dot(qvec) * inv;
-    (t > ray.tmin && t <= ray.tmax).then_some((t, u, v))
 }
 
 /// Origin for a ray leaving hit point `p` (error bound `p_err`) towards `dir`: pushed off the
