@@ -29,8 +29,16 @@ pub fn opengl_to_opencv(matrix: &[[f32; 4]; 4]) -> std::result::Result<Pose, Str
     let cv = m * Mat4::from_diagonal(Vec4::new(1.0, -1.0, -1.0, 1.0));
     let r = glam::Mat3::from_mat4(cv);
     let err = (r.transpose() * r - glam::Mat3::IDENTITY).to_cols_array().iter().fold(0.0f32, |a, b| a.max(b.abs()));
-    if err > 1e-3 || r.determinant() < 0.0 {
-        return Err(format!("rotation is not orthonormal and right-handed (error {err})"));
+    if err > 1e-3 {
+        return Err(format!(
+            "the rotation part is not orthonormal: max |RᵀR − I| = {err:.2e}, allowed 1e-3 (scale or shear in the matrix?)"
+        ));
+    }
+    let det = r.determinant();
+    if det < 0.0 {
+        return Err(format!(
+            "the rotation part is a reflection (determinant {det:.4}, expected +1): a left-handed camera frame; flip one axis of the matrix"
+        ));
     }
     Ok(Pose::new(glam::Quat::from_mat3(&r), cv.w_axis.truncate()))
 }
@@ -214,6 +222,16 @@ mod tests {
     fn non_rigid_matrix_is_rejected() {
         let mut m = opencv_to_opengl(&Pose::IDENTITY);
         m[0][0] = 2.0;
-        assert!(opengl_to_opencv(&m).is_err());
+        let e = opengl_to_opencv(&m).unwrap_err();
+        assert!(e.contains("not orthonormal") && e.contains("allowed 1e-3"), "{e}");
+    }
+    #[test]
+    fn left_handed_matrix_is_rejected_as_a_reflection() {
+        let mut m = opencv_to_opengl(&Pose::IDENTITY);
+        for row in &mut m[..3] {
+            row[0] = -row[0];
+        }
+        let e = opengl_to_opencv(&m).unwrap_err();
+        assert!(e.contains("left-handed") && e.contains("determinant -1") && !e.contains("e-"), "{e}");
     }
 }
