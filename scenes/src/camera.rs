@@ -1,4 +1,5 @@
 //! Pinhole cameras in the OpenCV convention (x right, y down, z forward) and camera rigs.
+use crate::error::{Result, SceneError};
 use crate::pose::Pose;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -69,6 +70,43 @@ impl Camera {
     /// Camera centre in world coordinates (m).
     pub fn centre(&self) -> Vec3 {
         self.world_from_camera.translation
+    }
+
+    /// Checks a camera read from a file: its name (a file stem), image size within the limits of
+    /// [`crate::spec::check_image`], finite positive focal lengths, a finite principal point and a
+    /// valid pose; `field` names the camera (`rigs[0].cameras[3]`) in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        check_file_stem(&format!("{field}.name"), &self.name)?;
+        crate::spec::check_image(field, self.width, self.height)?;
+        for (name, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(v.is_finite() && v > 0.0 && v <= 1e6) {
+                return Err(SceneError::invalid(format!("{field}.{name}"), v, "must be a focal length within (0, 1e6] px"));
+            }
+        }
+        for (name, v) in [("cx", self.cx), ("cy", self.cy)] {
+            if !(v.is_finite() && v.abs() <= 1e6) {
+                return Err(SceneError::invalid(format!("{field}.{name}"), v, "must be finite, within ±1e6 px"));
+            }
+        }
+        self.world_from_camera.validate(&format!("{field}.world_from_camera"))
+    }
+}
+
+/// Checks that `name` can be a file or folder name on its own: 1 … 100 characters of ASCII
+/// letters, digits, `_`, `-` and `.`, not starting with `.`.
+pub fn check_file_stem(field: &str, name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && !name.starts_with('.')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            field,
+            format!("{name:?}"),
+            "must be 1 … 100 ASCII letters, digits, `_`, `-` or `.`, not starting with `.` (it names a file)",
+        ))
     }
 }
 

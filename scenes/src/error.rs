@@ -5,13 +5,24 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SceneError {
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    /// A file could not be read or written. The OS error is part of the message and not a
+    /// `source()`, so a report that prints the chain (`{:#}`) shows it once.
+    #[error("{path}: {error}")]
     Io {
         /// The file concerned.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
+    },
+    /// A scene argument names neither a preset nor a readable file.
+    #[error("scene `{arg}` is neither a preset ({presets}) nor a readable file ({reason})")]
+    UnknownScene {
+        /// The argument as given.
+        arg: String,
+        /// Comma-separated preset names.
+        presets: String,
+        /// Why the file could not be read (the OS error).
+        reason: String,
     },
     /// A spec or scene file is not valid TOML/JSON or has unknown or mistyped fields.
     #[error("{path}: {message}")]
@@ -31,17 +42,19 @@ pub enum SceneError {
         /// What the allowed range is.
         reason: String,
     },
-    /// The layout sampler could not place an object without overlap.
+    /// The layout sampler could not place an object without overlap in any of its layouts.
     #[error(
-        "cannot place object {index} (`{kind}`) without overlap after {attempts} attempts; use a bigger desk or fewer objects"
+        "cannot place object {index} (`{kind}`) without overlap in {rounds} layouts of {attempts} attempts each; use a bigger `layout.area` or fewer objects"
     )]
     Placement {
-        /// Index of the object in the resolved list.
+        /// Index of the object in the resolved list (of the last layout tried).
         index: usize,
         /// Its kind.
         kind: String,
-        /// How many random positions were tried.
+        /// How many random positions were tried per object and layout.
         attempts: usize,
+        /// How many layouts were drawn.
+        rounds: usize,
     },
     /// A mesh failed a topology check.
     #[error("mesh `{name}` is not a closed oriented manifold: {reason}")]
@@ -59,8 +72,8 @@ impl SceneError {
         SceneError::InvalidValue { field: field.into(), value: value.to_string(), reason: reason.into() }
     }
     /// Shorthand for an [`SceneError::Io`].
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        SceneError::Io { path: path.into(), source }
+    pub fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
+        SceneError::Io { path: path.into(), error }
     }
 }
 

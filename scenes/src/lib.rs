@@ -24,5 +24,5 @@ pub use light::{AreaLight, Environment};
 pub use material::{Material, Texture};
 pub use mesh::TriMesh;
 pub use pose::Pose;
-pub use scene::{Desk, Liquid, RenderSettings, ResolvedScene, SceneObject, Shape};
+pub use scene::{Desk, Liquid, RenderSettings, ResolvedScene, SceneObject, Shape, load_scene};
 pub use spec::SceneSpec;

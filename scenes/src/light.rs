@@ -1,4 +1,6 @@
 //! Light sources: rectangular area lights and the environment.
+use crate::error::Result;
+use crate::glassware::check_range;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -36,6 +38,23 @@ impl AreaLight {
     /// Centre point.
     pub fn centre(&self) -> Vec3 {
         self.corner + 0.5 * (self.edge_u + self.edge_v)
+    }
+    /// Checks that the corner is finite (within 20 m of the origin), both edges are 1 mm … 10 m
+    /// long and not parallel, and the radiance is within [0, 1e6]; `field` names the light
+    /// (`lights[2]`) in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for (k, v) in self.corner.to_array().iter().enumerate() {
+            check_range(&format!("{field}.corner[{k}]"), *v, -20.0, 20.0)?;
+        }
+        for (name, e) in [("edge_u", self.edge_u), ("edge_v", self.edge_v)] {
+            check_range(&format!("{field}.{name} (length, m)"), e.length(), 1e-3, 10.0)?;
+        }
+        let sine = self.area() / (self.edge_u.length() * self.edge_v.length());
+        check_range(&format!("{field}.edge_v (sine of the angle to edge_u)"), sine, 1e-3, 1.0 + 1e-5)?;
+        for (k, v) in self.radiance.iter().enumerate() {
+            check_range(&format!("{field}.radiance[{k}]"), *v, 0.0, 1e6)?;
+        }
+        Ok(())
     }
 }
 
@@ -90,6 +109,27 @@ pub enum Environment {
 }
 
 impl Environment {
+    /// Checks every radiance (within [0, 1e6]), a map's scale (within [0, 1e6]) and rotation
+    /// (finite, within ±100 rad); errors name the field (`environment.zenith[1]`). Whether a
+    /// map's file exists is checked where it is read.
+    pub fn validate(&self) -> Result<()> {
+        let colours: Vec<(&str, &[f32; 3])> = match self {
+            Environment::Uniform { radiance } => vec![("radiance", radiance)],
+            Environment::Sky { zenith, horizon, ground } => vec![("zenith", zenith), ("horizon", horizon), ("ground", ground)],
+            Environment::Map { scale, rotation, .. } => {
+                check_range("environment.scale", *scale, 0.0, 1e6)?;
+                check_range("environment.rotation", *rotation, -100.0, 100.0)?;
+                Vec::new()
+            }
+        };
+        for (name, c) in colours {
+            for (k, v) in c.iter().enumerate() {
+                check_range(&format!("environment.{name}[{k}]"), *v, 0.0, 1e6)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Radiance of the procedural environments in world direction `d` (unit). `Map` is evaluated
     /// by the renderer, which loads the file; this returns `None` for it.
     pub fn eval_procedural(&self, d: Vec3) -> Option<Vec3> {

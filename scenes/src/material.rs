@@ -1,4 +1,6 @@
 //! Materials and procedural textures. Colours are linear RGB reflectances in [0, 1].
+use crate::error::Result;
+use crate::glassware::check_range;
 use crate::rng;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -49,6 +51,27 @@ impl Material {
     pub fn is_transparent(&self) -> bool {
         matches!(self, Material::Dielectric { .. })
     }
+    /// Checks every parameter (IOR within [1, 3], absorption within [0, 1e4] per metre, colours
+    /// within [0, 1], roughness within [0.01, 1], the texture); `field` names the material
+    /// (`objects[2].material`) in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        match self {
+            Material::Dielectric { ior, absorption, .. } => {
+                check_range(&format!("{field}.ior"), *ior, 1.0, 3.0)?;
+                check_colour(&format!("{field}.absorption"), absorption, 1e4)
+            }
+            Material::Diffuse { texture } => texture.validate(&format!("{field}.texture")),
+            Material::Glossy { specular, roughness } => {
+                check_colour(&format!("{field}.specular"), specular, 1.0)?;
+                check_range(&format!("{field}.roughness"), *roughness, 0.01, 1.0)
+            }
+        }
+    }
+}
+
+/// Checks each channel of `c` is within [0, `max`]; the error names `field[k]`.
+fn check_colour(field: &str, c: &[f32; 3], max: f32) -> Result<()> {
+    c.iter().enumerate().try_for_each(|(k, v)| check_range(&format!("{field}[{k}]"), *v, 0.0, max))
 }
 
 /// A procedural albedo texture, evaluated at a world-space point (m).
@@ -85,6 +108,24 @@ pub enum Texture {
 }
 
 impl Texture {
+    /// Checks the colours (albedo within [0, 1]), a checker's square side (1 mm … 1 m) and the
+    /// wood's ring spacing (1 mm … 0.2 m); `field` names the texture (`desk.texture`) in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        match self {
+            Texture::Constant { color } => check_colour(&format!("{field}.color"), color, 1.0),
+            Texture::Checker { a, b, size } => {
+                check_colour(&format!("{field}.a"), a, 1.0)?;
+                check_colour(&format!("{field}.b"), b, 1.0)?;
+                check_range(&format!("{field}.size"), *size, 1e-3, 1.0)
+            }
+            Texture::Wood { light, dark, ring_spacing, .. } => {
+                check_colour(&format!("{field}.light"), light, 1.0)?;
+                check_colour(&format!("{field}.dark"), dark, 1.0)?;
+                check_range(&format!("{field}.ring_spacing"), *ring_spacing, 1e-3, 0.2)
+            }
+        }
+    }
+
     /// Albedo at world point `p` (m), linear RGB.
     pub fn eval(&self, p: Vec3) -> Vec3 {
         match self {

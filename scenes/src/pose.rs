@@ -1,4 +1,5 @@
 //! Rigid transforms. A `Pose` named `a_from_b` maps points in frame b to frame a.
+use crate::error::{Result, SceneError};
 use glam::{Affine3A, Mat3, Mat4, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -67,4 +68,35 @@ impl Pose {
     pub fn transform_vector(&self, v: Vec3) -> Vec3 {
         self.rotation * v
     }
+    /// Checks a pose read from a file: a finite translation within 100 m of the origin and a
+    /// finite rotation quaternion whose norm is at least [`MIN_QUATERNION_NORM`] (so that it can
+    /// be normalised; [`Pose::normalized`] does). `field` names the pose in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let t = self.translation;
+        if !(t.is_finite() && t.abs().max_element() <= 100.0) {
+            return Err(SceneError::invalid(
+                format!("{field}.translation"),
+                format!("{:?}", t.to_array()),
+                "must be finite and within 100 m of the origin",
+            ));
+        }
+        let q = self.rotation;
+        if !(q.is_finite() && q.length() >= MIN_QUATERNION_NORM) {
+            return Err(SceneError::invalid(
+                format!("{field}.rotation"),
+                format!("{:?}", q.to_array()),
+                format!("must be a finite quaternion [x, y, z, w] with norm ≥ {MIN_QUATERNION_NORM} (it is normalised)"),
+            ));
+        }
+        Ok(())
+    }
+    /// The same pose with its rotation quaternion scaled to unit norm, when its norm is off by
+    /// more than 1e-5 (a unit quaternion written and read back keeps its exact bits).
+    pub fn normalized(&self) -> Pose {
+        if (self.rotation.length() - 1.0).abs() > 1e-5 { Pose::new(self.rotation, self.translation) } else { *self }
+    }
 }
+
+/// Smallest norm of a rotation quaternion read from a file that is normalised rather than
+/// rejected (a zero quaternion is no rotation at all).
+pub const MIN_QUATERNION_NORM: f32 = 1e-3;

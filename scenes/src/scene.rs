@@ -1,14 +1,16 @@
 //! The resolved scene: every object with its parameters, pose and material, the desk, lights,
 //! environment and camera rigs. Written as `scene.json`; meshes are rebuilt from the parameters
 //! (and also exported as OBJ files for other tools).
-use crate::camera::Rig;
+use crate::camera::{Rig, check_file_stem};
 use crate::error::{Result, SceneError};
 use crate::glassware::Glassware;
+use crate::glassware::check_range;
 use crate::lathe::{Azimuth, revolve};
 use crate::light::{AreaLight, Environment};
 use crate::material::{Material, Texture};
 use crate::mesh::{TriMesh, write_atomic};
 use crate::pose::Pose;
+use crate::spec::{MAX_DEPTH, MAX_SPP, PRESETS, SceneSpec};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -164,6 +166,71 @@ impl SceneObject {
     pub fn is_transparent(&self) -> bool {
         self.material.is_transparent()
     }
+    /// Checks the shape's parameters, the material, the pose and the liquid (on glass only,
+    /// its level inside the cavity); `field` names the object in errors.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        match self.shape {
+            Shape::Glass { glass } => glass.validate(&format!("{field}.shape"))?,
+            Shape::Box { half_extents } => {
+                for (k, v) in half_extents.to_array().iter().enumerate() {
+                    check_range(&format!("{field}.shape.half_extents[{k}]"), *v, 1e-3, 1.0)?;
+                }
+            }
+            Shape::Can { radius, height } => {
+                check_range(&format!("{field}.shape.radius"), radius, 1e-3, 1.0)?;
+                check_range(&format!("{field}.shape.height"), height, 1e-3, 2.0)?;
+            }
+        }
+        self.material.validate(&format!("{field}.material"))?;
+        self.world_from_object.validate(&format!("{field}.world_from_object"))?;
+        if let Some(l) = &self.liquid {
+            let Shape::Glass { glass } = self.shape else {
+                return Err(SceneError::invalid(format!("{field}.liquid"), self.shape.kind(), "only glass can hold a liquid"));
+            };
+            check_range(&format!("{field}.liquid.fill_fraction"), l.fill_fraction, 1e-3, 0.95)?;
+            let [lo, hi] = glass.cavity();
+            check_range(&format!("{field}.liquid.level"), l.level, lo, hi)?;
+            check_range(&format!("{field}.liquid.ior"), l.ior, 1.0, 3.0)?;
+            for (k, v) in l.absorption.iter().enumerate() {
+                check_range(&format!("{field}.liquid.absorption[{k}]"), *v, 0.0, 1e4)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How far, m, an object's lowest point may lie below the desk top (z = 0) in a `scene.json`.
+pub const BELOW_DESK_TOLERANCE: f32 = 1e-4;
+/// How far, m, two objects' bounding cylinders may intersect in a `scene.json` (rounding only).
+pub const OVERLAP_TOLERANCE: f32 = 1e-4;
+
+/// The scene a command's `--scene` argument names: a `scene.json` (by its extension), a preset
+/// of [`PRESETS`] or a spec TOML file, resolved. `seed` overrides the seed: a spec's (which
+/// changes the layout) or a `scene.json`'s recorded seed (the seed of the random numbers of
+/// whatever the command does with it). An argument that is neither a preset nor a readable file
+/// is an error that lists the presets.
+pub fn load_scene(arg: &str, seed: Option<u64>) -> Result<ResolvedScene> {
+    if arg.ends_with(".json") {
+        let mut scene = ResolvedScene::load(Path::new(arg))?;
+        if let Some(seed) = seed {
+            scene.seed = seed;
+        }
+        return Ok(scene);
+    }
+    let mut spec = if PRESETS.iter().any(|(name, _)| *name == arg) {
+        SceneSpec::load(arg)?
+    } else {
+        let text = std::fs::read_to_string(arg).map_err(|e| SceneError::UnknownScene {
+            arg: arg.to_string(),
+            presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            reason: e.to_string(),
+        })?;
+        SceneSpec::from_toml(&text, Path::new(arg))?
+    };
+    if let Some(seed) = seed {
+        spec.seed = seed;
+    }
+    spec.resolve()
 }
 
 /// The desk: a slab whose top face is the world plane z = 0, centred on the origin.
@@ -201,6 +268,20 @@ pub struct RenderSettings {
     pub write_linear_exr: bool,
 }
 
+impl RenderSettings {
+    /// Checks `spp` (1 … [`MAX_SPP`]) and `max_depth` (1 … [`MAX_DEPTH`]); errors name
+    /// `render.spp` / `render.max_depth`.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=MAX_SPP).contains(&self.spp) {
+            return Err(SceneError::invalid("render.spp", self.spp, format!("must be within [1, {MAX_SPP}]")));
+        }
+        if !(1..=MAX_DEPTH).contains(&self.max_depth) {
+            return Err(SceneError::invalid("render.max_depth", self.max_depth, format!("must be within [1, {MAX_DEPTH}]")));
+        }
+        Ok(())
+    }
+}
+
 impl Default for RenderSettings {
     fn default() -> Self {
         RenderSettings { spp: 64, max_depth: 24, write_linear_exr: false }
@@ -231,18 +312,121 @@ pub struct ResolvedScene {
 }
 
 impl ResolvedScene {
-    /// Reads a `scene.json`.
+    /// Reads a `scene.json` and checks it as strictly as a spec ([`ResolvedScene::validate`]);
+    /// rotation quaternions are normalised.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
-        let scene: ResolvedScene =
-            serde_json::from_str(&text).map_err(|e| SceneError::Parse { path: path.into(), message: e.to_string() })?;
-        if scene.format_version != SCENE_FORMAT_VERSION {
-            return Err(SceneError::Parse {
-                path: path.into(),
-                message: format!("format_version {} is not supported (expected {SCENE_FORMAT_VERSION})", scene.format_version),
-            });
+        let parse = |message: String| SceneError::Parse { path: path.into(), message };
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| parse(e.to_string()))?;
+        // The version first: a scene of another layout fails on it, not on a field it renamed.
+        match value.get("format_version") {
+            Some(v) if v.as_u64() == Some(SCENE_FORMAT_VERSION as u64) => {}
+            found => {
+                let found = found.map_or("no format_version".to_string(), |v| format!("format_version {v}"));
+                return Err(parse(format!(
+                    "{found}, but this glassgrasp reads scene.json format_version {SCENE_FORMAT_VERSION}; write the scene again with `glassgrasp scene` (or the render/sensor command that wrote it)"
+                )));
+            }
+        }
+        // Parsed again from the text, so that a mistyped field's error names its line.
+        let mut scene: ResolvedScene = serde_json::from_str(&text).map_err(|e| parse(e.to_string()))?;
+        scene.validate().map_err(|e| parse(e.to_string()))?;
+        for o in &mut scene.objects {
+            o.world_from_object = o.world_from_object.normalized();
+        }
+        for c in scene.rigs.iter_mut().flat_map(|r| r.cameras.iter_mut()) {
+            c.world_from_camera = c.world_from_camera.normalized();
         }
         Ok(scene)
+    }
+
+    /// Checks every value a command relies on, as strictly as [`SceneSpec::validate`]: finite
+    /// numbers within their ranges, glassware parameters (a wall thinner than the radius …),
+    /// positive sizes, quaternions that can be normalised, unique object ids and names (≥ 1),
+    /// every object on the desk (its base centre within the desk, its lowest point not below
+    /// z = 0) and no two objects' bounding cylinders overlapping (the layout's test), valid
+    /// materials, liquids, lights, environment, cameras (unique names per rig) and render
+    /// settings. Errors name the field, e.g. `objects[1] (mug_0).shape.wall`.
+    pub fn validate(&self) -> Result<()> {
+        if self.format_version != SCENE_FORMAT_VERSION {
+            return Err(SceneError::invalid(
+                "format_version",
+                self.format_version,
+                format!("this glassgrasp reads format_version {SCENE_FORMAT_VERSION}"),
+            ));
+        }
+        let d = &self.desk;
+        for (i, s) in d.size.iter().enumerate() {
+            check_range(&format!("desk.size[{i}]"), *s, 0.2, 10.0)?;
+        }
+        check_range("desk.thickness", d.thickness, 0.001, 0.5)?;
+        d.texture.validate("desk.texture")?;
+        if self.objects.is_empty() {
+            return Err(SceneError::invalid("objects", "[]", "a scene needs at least one object"));
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            let field = format!("objects[{i}] ({})", o.name);
+            check_file_stem(&format!("objects[{i}].name"), &o.name)?;
+            if o.id == 0 {
+                return Err(SceneError::invalid(format!("{field}.id"), 0, "must be ≥ 1 (0 is the background)"));
+            }
+            if let Some(p) = self.objects[..i].iter().find(|p| p.id == o.id || p.name == o.name) {
+                let (what, value) = if p.id == o.id { ("id", o.id.to_string()) } else { ("name", o.name.clone()) };
+                return Err(SceneError::invalid(format!("{field}.{what}"), value, format!("is also the {what} of `{}`", p.name)));
+            }
+            o.validate(&field)?;
+            let pose = &o.world_from_object;
+            let t = pose.translation;
+            for (k, v) in [t.x, t.y].iter().enumerate() {
+                let half = 0.5 * d.size[k];
+                check_range(&format!("{field}.world_from_object.translation[{k}]"), *v, -half, half)?;
+            }
+            let lowest = o.world_mesh().bounds().map_or(0.0, |(lo, _)| lo.z);
+            if lowest < -BELOW_DESK_TOLERANCE {
+                return Err(SceneError::invalid(
+                    format!("{field}.world_from_object"),
+                    format!("lowest point at z = {lowest} m"),
+                    format!("the object must stand on the desk (lowest point z ≥ −{BELOW_DESK_TOLERANCE} m)"),
+                ));
+            }
+            let r = o.shape.bounding_radius();
+            for p in &self.objects[..i] {
+                let gap = (t - p.world_from_object.translation).truncate().length() - r - p.shape.bounding_radius();
+                if gap < -OVERLAP_TOLERANCE {
+                    return Err(SceneError::invalid(
+                        format!("{field}.world_from_object.translation"),
+                        format!("{:?}", t.to_array()),
+                        format!(
+                            "overlaps `{}`: their bounding cylinders (radii {r} and {} m) intersect by {} m",
+                            p.name,
+                            p.shape.bounding_radius(),
+                            -gap
+                        ),
+                    ));
+                }
+            }
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            l.validate(&format!("lights[{i}]"))?;
+        }
+        self.environment.validate()?;
+        for (i, rig) in self.rigs.iter().enumerate() {
+            check_file_stem(&format!("rigs[{i}].name"), &rig.name)?;
+            if self.rigs[..i].iter().any(|r| r.name == rig.name) {
+                return Err(SceneError::invalid(format!("rigs[{i}].name"), &rig.name, "two rigs have this name"));
+            }
+            if rig.cameras.is_empty() {
+                return Err(SceneError::invalid(format!("rigs[{i}] ({}).cameras", rig.name), "[]", "a rig needs a camera"));
+            }
+            for (j, c) in rig.cameras.iter().enumerate() {
+                let field = format!("rigs[{i}] ({}).cameras[{j}]", rig.name);
+                c.validate(&field)?;
+                if rig.cameras[..j].iter().any(|b| b.name == c.name) {
+                    return Err(SceneError::invalid(format!("{field}.name"), &c.name, "two cameras of the rig have this name"));
+                }
+            }
+        }
+        self.render.validate()
     }
 
     /// The rig called `name`.

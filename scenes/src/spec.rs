@@ -495,6 +495,21 @@ fn default_environment() -> Environment {
     Environment::Sky { zenith: [0.9, 0.95, 1.0], horizon: [0.7, 0.7, 0.68], ground: [0.25, 0.22, 0.2] }
 }
 
+/// Smallest image side a spec, a `scene.json` or a render override may ask for, px.
+pub const MIN_IMAGE_SIDE: u32 = 8;
+/// Largest image side a spec, a `scene.json` or a render override may ask for, px.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+/// Most samples per pixel a spec, a `scene.json` or a render override may ask for.
+pub const MAX_SPP: u32 = 1 << 16;
+/// Longest path (scattering events) a spec, a `scene.json` or a render override may ask for.
+pub const MAX_DEPTH: u32 = 1024;
+/// Most memory, bytes, the buffers of one rendered view (image, ground truth, tiles and encoder,
+/// as estimated by the renderer) may take: 4 GiB.
+pub const MAX_VIEW_MEMORY_BYTES: u64 = 4 << 30;
+/// Layouts [`SceneSpec::resolve`] draws (from sub-seeds of the seed) before it gives up placing
+/// the objects.
+pub const LAYOUT_ROUNDS: usize = 16;
+
 /// Presets shipped in `scenes/presets/`, by name.
 pub const PRESETS: [(&str, &str); 2] =
     [("default", include_str!("../presets/default.toml")), ("tiny", include_str!("../presets/tiny.toml"))];
@@ -531,6 +546,7 @@ impl SceneSpec {
             check_range(&format!("desk.size[{i}]"), *s, 0.2, 10.0)?;
         }
         check_range("desk.thickness", d.thickness, 0.001, 0.5)?;
+        d.texture.validate("desk.texture")?;
         for (i, a) in self.layout.area.iter().enumerate() {
             check_range(&format!("layout.area[{i}]"), *a, 0.0, d.size[i])?;
         }
@@ -576,12 +592,18 @@ impl SceneSpec {
                     check_range(&format!("objects[{i}].liquid.absorption[{k}]"), *v, 0.0, 1.0e4)?;
                 }
             }
+            if let Some(yaw) = o.yaw_deg {
+                check_range(&field("yaw_deg"), yaw, -360.0, 360.0)?;
+            }
             if let Some([x, y]) = o.position {
                 check_range(&field("position[0]"), x, -0.5 * d.size[0], 0.5 * d.size[0])?;
                 check_range(&field("position[1]"), y, -0.5 * d.size[1], 0.5 * d.size[1])?;
             }
         }
         for (i, l) in self.lights.iter().enumerate() {
+            for k in 0..2 {
+                check_range(&format!("lights[{i}].centre[{k}]"), l.centre[k], -20.0, 20.0)?;
+            }
             check_range(&format!("lights[{i}].centre[2]"), l.centre[2], 0.05, 20.0)?;
             for k in 0..2 {
                 check_range(&format!("lights[{i}].size[{k}]"), l.size[k], 1e-3, 10.0)?;
@@ -590,24 +612,11 @@ impl SceneSpec {
                 check_range(&format!("lights[{i}].radiance[{k}]"), l.radiance[k], 0.0, 1e6)?;
             }
         }
-        match &self.environment {
-            Environment::Uniform { radiance } => radiance
-                .iter()
-                .enumerate()
-                .try_for_each(|(k, v)| check_range(&format!("environment.radiance[{k}]"), *v, 0.0, 1e6))?,
-            Environment::Sky { zenith, horizon, ground } => {
-                for (name, c) in [("zenith", zenith), ("horizon", horizon), ("ground", ground)] {
-                    for (k, v) in c.iter().enumerate() {
-                        check_range(&format!("environment.{name}[{k}]"), *v, 0.0, 1e6)?;
-                    }
-                }
-            }
-            Environment::Map { path, scale, .. } => {
-                check_range("environment.scale", *scale, 0.0, 1e6)?;
-                if !path.is_file() {
-                    return Err(SceneError::invalid("environment.path", path.display(), "file not found"));
-                }
-            }
+        self.environment.validate()?;
+        if let Environment::Map { path, .. } = &self.environment
+            && !path.is_file()
+        {
+            return Err(SceneError::invalid("environment.path", path.display(), "file not found"));
         }
         if let Some(p) = &self.rigs.panoramic {
             if p.views == 0 || p.views > 10_000 {
@@ -620,27 +629,105 @@ impl SceneSpec {
             check_range("rigs.panoramic.elevation_deg[1]", p.elevation_deg[1], p.elevation_deg[0], 89.9)?;
             check_range("rigs.panoramic.jitter_deg", p.jitter_deg, 0.0, 30.0)?;
             check_range("rigs.panoramic.target_jitter_m", p.target_jitter_m, 0.0, 0.5)?;
+            for (k, v) in p.target.iter().enumerate() {
+                check_range(&format!("rigs.panoramic.target[{k}]"), *v, -10.0, 10.0)?;
+            }
         }
         if let Some(t) = &self.rigs.top_down {
             check_image("rigs.top_down", t.width, t.height)?;
             check_range("rigs.top_down.fov_y_deg", t.fov_y_deg, 1.0, 170.0)?;
             check_range("rigs.top_down.height_m", t.height_m, 0.1, 20.0)?;
         }
-        if self.render.spp == 0 || self.render.spp > 1 << 16 {
-            return Err(SceneError::invalid("render.spp", self.render.spp, "must be within [1, 65536]"));
-        }
-        if !(1..=1024).contains(&self.render.max_depth) {
-            return Err(SceneError::invalid("render.max_depth", self.render.max_depth, "must be within [1, 1024]"));
-        }
-        Ok(())
+        self.render.validate()
     }
 
     /// Resolves the spec: draws every object's parameters, pose and material, places the objects
-    /// without overlap, and builds the lights and camera rigs.
+    /// without overlap, and builds the lights and camera rigs. When the layout cannot place every
+    /// object, it is drawn again from a sub-seed of the seed (up to [`LAYOUT_ROUNDS`] layouts), so
+    /// every seed gives a scene unless the desk is really too crowded; a seed whose first layout
+    /// fits gives the same scene as without the retries.
     pub fn resolve(&self) -> Result<ResolvedScene> {
+        let mut round = 0;
+        let objects = loop {
+            // Round 0 is the layout stream of the seed itself; later rounds use sub-seeds.
+            let layout_seed = if round == 0 { self.seed } else { crate::rng::hash(self.seed, &[0x1a_7007, round as u64]) };
+            match self.place_objects(Stream::new(layout_seed, "layout")) {
+                Err(SceneError::Placement { index, kind, attempts, .. }) if round + 1 >= LAYOUT_ROUNDS => {
+                    return Err(SceneError::Placement { index, kind, attempts, rounds: LAYOUT_ROUNDS });
+                }
+                Err(SceneError::Placement { .. }) => round += 1,
+                Err(e) => return Err(e),
+                Ok(objects) => break objects,
+            }
+        };
+        let lights =
+            self.lights.iter().map(|l| AreaLight::facing_down(Vec3::from(l.centre), l.size[0], l.size[1], l.radiance)).collect();
+        let mut rigs = Vec::new();
+        if let Some(p) = &self.rigs.panoramic {
+            let target = Vec3::from(p.target);
+            let azimuth0 = Stream::new(self.seed, "rig").range(0.0, std::f64::consts::TAU) as f32;
+            let eyes = orbit_positions(
+                p.views as usize,
+                p.radius,
+                p.elevation_deg[0].to_radians(),
+                p.elevation_deg[1].to_radians(),
+                target,
+                azimuth0,
+            );
+            let mut jitter = Stream::new(self.seed, "rig_jitter");
+            let cameras = eyes
+                .iter()
+                .enumerate()
+                .map(|(i, &eye)| {
+                    let (mut eye, mut look) = (eye, target);
+                    if p.jitter_deg > 0.0 {
+                        let off = eye - target;
+                        let j = p.jitter_deg.to_radians() as f64;
+                        let azimuth = off.y.atan2(off.x) + jitter.range(-j, j) as f32;
+                        let elevation = ((off.z / p.radius).clamp(-1.0, 1.0).asin() + jitter.range(-j, j) as f32)
+                            .clamp(1f32.to_radians(), 89.9f32.to_radians());
+                        eye = target
+                            + p.radius
+                                * Vec3::new(elevation.cos() * azimuth.cos(), elevation.cos() * azimuth.sin(), elevation.sin());
+                    }
+                    if p.target_jitter_m > 0.0 {
+                        let t = p.target_jitter_m as f64;
+                        look += Vec3::new(jitter.range(-t, t) as f32, jitter.range(-t, t) as f32, jitter.range(-t, t) as f32);
+                    }
+                    Camera::look_at(format!("view_{i:03}"), p.width, p.height, p.fov_y_deg.to_radians(), eye, look)
+                })
+                .collect();
+            rigs.push(Rig { name: "panoramic".into(), cameras });
+        }
+        if let Some(t) = &self.rigs.top_down {
+            let cam = Camera::look_at(
+                "top_down",
+                t.width,
+                t.height,
+                t.fov_y_deg.to_radians(),
+                Vec3::new(0.0, 0.0, t.height_m),
+                Vec3::ZERO,
+            );
+            rigs.push(Rig { name: "top_down".into(), cameras: vec![cam] });
+        }
+        Ok(ResolvedScene {
+            format_version: SCENE_FORMAT_VERSION,
+            name: self.name.clone(),
+            seed: self.seed,
+            desk: Desk { size: self.desk.size, thickness: self.desk.thickness, texture: self.desk.texture.clone() },
+            objects,
+            lights,
+            environment: self.environment.clone(),
+            rigs,
+            render: self.render.clone(),
+        })
+    }
+
+    /// Draws every object (shape, material, yaw) and places it on the desk with the yaws and
+    /// positions drawn from `layout_rng`.
+    fn place_objects(&self, mut layout_rng: Stream) -> Result<Vec<SceneObject>> {
         let mut objects = Vec::new();
         let mut placed: Vec<(glam::Vec2, f32)> = Vec::new();
-        let mut layout_rng = Stream::new(self.seed, "layout");
         let mut material_rng = Stream::new(self.seed, "materials");
         let mut index = 0usize;
         for spec in &self.objects {
@@ -710,7 +797,12 @@ impl SceneSpec {
                                 break;
                             }
                         }
-                        found.ok_or(SceneError::Placement { index, kind: spec.kind.clone(), attempts: self.layout.attempts })?
+                        found.ok_or(SceneError::Placement {
+                            index,
+                            kind: spec.kind.clone(),
+                            attempts: self.layout.attempts,
+                            rounds: 1,
+                        })?
                     }
                 };
                 placed.push((centre, radius));
@@ -735,74 +827,20 @@ impl SceneSpec {
                 index += 1;
             }
         }
-        let lights =
-            self.lights.iter().map(|l| AreaLight::facing_down(Vec3::from(l.centre), l.size[0], l.size[1], l.radiance)).collect();
-        let mut rigs = Vec::new();
-        if let Some(p) = &self.rigs.panoramic {
-            let target = Vec3::from(p.target);
-            let azimuth0 = Stream::new(self.seed, "rig").range(0.0, std::f64::consts::TAU) as f32;
-            let eyes = orbit_positions(
-                p.views as usize,
-                p.radius,
-                p.elevation_deg[0].to_radians(),
-                p.elevation_deg[1].to_radians(),
-                target,
-                azimuth0,
-            );
-            let mut jitter = Stream::new(self.seed, "rig_jitter");
-            let cameras = eyes
-                .iter()
-                .enumerate()
-                .map(|(i, &eye)| {
-                    let (mut eye, mut look) = (eye, target);
-                    if p.jitter_deg > 0.0 {
-                        let off = eye - target;
-                        let j = p.jitter_deg.to_radians() as f64;
-                        let azimuth = off.y.atan2(off.x) + jitter.range(-j, j) as f32;
-                        let elevation = ((off.z / p.radius).clamp(-1.0, 1.0).asin() + jitter.range(-j, j) as f32)
-                            .clamp(1f32.to_radians(), 89.9f32.to_radians());
-                        eye = target
-                            + p.radius
-                                * Vec3::new(elevation.cos() * azimuth.cos(), elevation.cos() * azimuth.sin(), elevation.sin());
-                    }
-                    if p.target_jitter_m > 0.0 {
-                        let t = p.target_jitter_m as f64;
-                        look += Vec3::new(jitter.range(-t, t) as f32, jitter.range(-t, t) as f32, jitter.range(-t, t) as f32);
-                    }
-                    Camera::look_at(format!("view_{i:03}"), p.width, p.height, p.fov_y_deg.to_radians(), eye, look)
-                })
-                .collect();
-            rigs.push(Rig { name: "panoramic".into(), cameras });
-        }
-        if let Some(t) = &self.rigs.top_down {
-            let cam = Camera::look_at(
-                "top_down",
-                t.width,
-                t.height,
-                t.fov_y_deg.to_radians(),
-                Vec3::new(0.0, 0.0, t.height_m),
-                Vec3::ZERO,
-            );
-            rigs.push(Rig { name: "top_down".into(), cameras: vec![cam] });
-        }
-        Ok(ResolvedScene {
-            format_version: SCENE_FORMAT_VERSION,
-            name: self.name.clone(),
-            seed: self.seed,
-            desk: Desk { size: self.desk.size, thickness: self.desk.thickness, texture: self.desk.texture.clone() },
-            objects,
-            lights,
-            environment: self.environment.clone(),
-            rigs,
-            render: self.render.clone(),
-        })
+        Ok(objects)
     }
 }
 
-fn check_image(prefix: &str, w: u32, h: u32) -> Result<()> {
+/// Checks an image size against [`MIN_IMAGE_SIDE`] … [`MAX_IMAGE_SIDE`]; `prefix` names the
+/// fields (`<prefix>.width`, `<prefix>.height`).
+pub fn check_image(prefix: &str, w: u32, h: u32) -> Result<()> {
     for (name, v) in [("width", w), ("height", h)] {
-        if !(8..=8192).contains(&v) {
-            return Err(SceneError::invalid(format!("{prefix}.{name}"), v, "must be within [8, 8192] pixels"));
+        if !(MIN_IMAGE_SIDE..=MAX_IMAGE_SIDE).contains(&v) {
+            return Err(SceneError::invalid(
+                format!("{prefix}.{name}"),
+                v,
+                format!("must be within [{MIN_IMAGE_SIDE}, {MAX_IMAGE_SIDE}] pixels"),
+            ));
         }
     }
     Ok(())
