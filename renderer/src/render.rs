@@ -18,6 +18,7 @@ use crate::scene::RenderScene;
 use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 use scenes::frame::TransformsJson;
+use scenes::spec::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SPP, MAX_VIEW_MEMORY_BYTES, MIN_IMAGE_SIDE};
 use scenes::{Camera, RenderSettings, ResolvedScene, Rig};
 use std::path::Path;
 use std::time::Instant;
@@ -83,25 +84,30 @@ impl RenderOptions {
         }
     }
 
-    /// Checks every setting; the error names the setting and value.
+    /// Checks every setting against the limits scene specs have ([`scenes::spec::MAX_SPP`],
+    /// [`scenes::spec::MAX_DEPTH`], image sides within [`scenes::spec::MIN_IMAGE_SIDE`] …
+    /// [`scenes::spec::MAX_IMAGE_SIDE`]); the error names the setting and value.
     pub fn validate(&self) -> Result<()> {
-        if self.spp == 0 {
-            return Err(RenderError::setting("spp", self.spp, "must be ≥ 1"));
+        if !(1..=MAX_SPP).contains(&self.spp) {
+            return Err(RenderError::setting("spp", self.spp, format!("must be in 1 … {MAX_SPP}")));
         }
-        if !(1..=1024).contains(&self.max_depth) {
-            return Err(RenderError::setting("max_depth", self.max_depth, "must be in 1 … 1024"));
+        if !(1..=MAX_DEPTH).contains(&self.max_depth) {
+            return Err(RenderError::setting("max_depth", self.max_depth, format!("must be in 1 … {MAX_DEPTH}")));
         }
-        if !(self.clamp >= 0.0) {
-            return Err(RenderError::setting("clamp", self.clamp, "must be ≥ 0 (0 = off)"));
+        if !(self.clamp >= 0.0 && self.clamp.is_finite()) {
+            return Err(RenderError::setting("clamp", self.clamp, "must be finite and ≥ 0 (0 = off)"));
         }
         if self.views == Some(0) {
             return Err(RenderError::setting("views", 0, "must be ≥ 1"));
         }
+        if self.holdout_every == Some(0) {
+            return Err(RenderError::setting("holdout_every", 0, "must be ≥ 1"));
+        }
         for (name, v) in [("width", self.width), ("height", self.height)] {
             if let Some(v) = v
-                && !(1..=16384).contains(&v)
+                && !(MIN_IMAGE_SIDE..=MAX_IMAGE_SIDE).contains(&v)
             {
-                return Err(RenderError::setting(name, v, "must be in 1 … 16384 px"));
+                return Err(RenderError::setting(name, v, format!("must be in {MIN_IMAGE_SIDE} … {MAX_IMAGE_SIDE} px")));
             }
         }
         if self.tile == 0 {
@@ -109,6 +115,41 @@ impl RenderOptions {
         }
         Ok(())
     }
+}
+
+/// Estimated peak memory, bytes, of rendering one `width × height` view: its
+/// [`ViewBuffers`] (RGB, two depths, normals, mask), the per-tile pixel records the threads
+/// return, and the largest encoded image (linear RGB EXR) built while writing it. The BVH and
+/// scene come on top, once for all views.
+pub fn view_memory_bytes(width: u32, height: u32) -> u64 {
+    let film = 2 * std::mem::size_of::<Vec3>() + 2 * std::mem::size_of::<f32>() + std::mem::size_of::<u16>();
+    let tiles = std::mem::size_of::<(usize, Vec3, f32, f32, Vec3, u16)>();
+    let encoder = std::mem::size_of::<Vec3>();
+    width as u64 * height as u64 * (film + tiles + encoder) as u64
+}
+
+/// Checks that every camera of `rigs` fits [`MAX_VIEW_MEMORY_BYTES`] by
+/// [`view_memory_bytes`] (views are rendered one after the other); the error names the view,
+/// the estimate and the limit.
+pub fn check_memory(rigs: &[Rig]) -> Result<()> {
+    for r in rigs {
+        for c in &r.cameras {
+            let need = view_memory_bytes(c.width, c.height);
+            if need > MAX_VIEW_MEMORY_BYTES {
+                let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+                return Err(RenderError::InvalidScene(format!(
+                    "view `{}/{}` of {} × {} px needs about {:.1} GiB of image and ground-truth buffers, over the limit of {:.1} GiB; render it smaller (--width/--height)",
+                    r.name,
+                    c.name,
+                    c.width,
+                    c.height,
+                    gib(need),
+                    gib(MAX_VIEW_MEMORY_BYTES)
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Timing and ray counts of one rendered view.
@@ -216,7 +257,9 @@ pub fn planned_rigs(scene: &ResolvedScene, opts: &RenderOptions) -> Result<Vec<R
                 )));
             }
             for c in &cameras {
-                if c.width == 0 || c.height == 0 || !(c.fx > 0.0 && c.fy > 0.0) {
+                // A size that follows the aspect may fall outside the limits the other one met.
+                scenes::spec::check_image(&format!("rig `{}` camera `{}` (as rendered)", r.name, c.name), c.width, c.height)?;
+                if !(c.fx > 0.0 && c.fy > 0.0) {
                     return Err(RenderError::InvalidScene(format!(
                         "camera `{}` of rig `{}` has an empty image or focal length",
                         c.name, r.name
@@ -322,6 +365,7 @@ pub fn render_scene(
     let start = Instant::now();
     opts.validate()?;
     let rigs = planned_rigs(resolved, opts)?;
+    check_memory(&rigs)?;
     let scene = RenderScene::from_resolved(resolved)?;
     let prepare_seconds = start.elapsed().as_secs_f64();
     // Ground truth of what is rendered: the cameras as resized, the settings used.
