@@ -456,9 +456,9 @@ impl Randomization {
         Ok(spec)
     }
 
-    /// Draws and resolves the scene with `seed`. When the layout cannot place every object, the
-    /// last objects (distractors first, as they come last) are dropped one by one until it can,
-    /// deterministically; a scene keeps at least one object.
+    /// Draws and resolves the scene with `seed`. When none of the layouts [`SceneSpec::resolve`]
+    /// draws can place every object, the last objects (distractors first, as they come last) are
+    /// dropped one by one until one can, deterministically; a scene keeps at least one object.
     pub fn draw_scene(&self, name: &str, seed: u64) -> Result<DrawnScene> {
         let spec = self.draw(name, seed)?;
         spec.validate()?;

@@ -5,13 +5,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TwinError {
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    /// A file could not be read or written. The OS error is part of the message and not a
+    /// `source()`, so a report that prints the chain (`{:#}`) shows it once.
+    #[error("{path}: {error}")]
     Io {
         /// The file concerned.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A grasp or trajectory file is malformed.
     #[error("{path}: {message}")]
@@ -53,8 +54,8 @@ impl TwinError {
         TwinError::Invalid { what: what.into(), reason: reason.into() }
     }
     /// Shorthand for an [`TwinError::Io`].
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        TwinError::Io { path: path.into(), source }
+    pub fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
+        TwinError::Io { path: path.into(), error }
     }
     /// Shorthand for an [`TwinError::Parse`].
     pub fn parse(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
