@@ -68,11 +68,7 @@ pub struct Args {
 
 /// A scene from a spec file, a preset name or a `scene.json`.
 fn load_scene(what: &str) -> anyhow::Result<ResolvedScene> {
-    if what.ends_with(".json") {
-        return Ok(ResolvedScene::load(Path::new(what))?);
-    }
-    let spec = scenes::SceneSpec::load(what)?;
-    spec.resolve().with_context(|| format!("resolving scene `{what}`"))
+    Ok(scenes::load_scene(what, None)?)
 }
 
 /// Object clouds sampled from the true meshes, and the desk top around them (4 mm grid, without

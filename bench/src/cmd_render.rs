@@ -1,8 +1,9 @@
 //! `glassgrasp render`: path-trace a scene's camera rigs with full ground truth.
-use anyhow::Context;
+use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use renderer::{RenderOptions, RigSelection};
-use std::path::PathBuf;
+use scenes::{ResolvedScene, Rig};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `glassgrasp render`.
 #[derive(clap::Args)]
@@ -10,9 +11,14 @@ pub struct Args {
     /// Scene spec: a TOML file, a preset name (`default`, `tiny`), or a `scene.json`.
     #[arg(long)]
     scene: String,
-    /// Output folder (scene.json, meshes/, one folder per rig).
+    /// Output folder (scene.json, meshes/, one folder per rig). It must be new or empty, or hold a
+    /// render of the same scene without the rigs rendered now (they are added), unless `--force`.
     #[arg(long)]
     out: PathBuf,
+    /// Replace the contents of a non-empty `--out`: the render is written into a fresh folder
+    /// beside it that takes its place once complete, so a failed render leaves it as it was.
+    #[arg(long)]
+    force: bool,
     /// Render only the first N views of each rig.
     #[arg(long)]
     views: Option<usize>,
@@ -34,7 +40,7 @@ pub struct Args {
     /// Which rig: `panoramic`, `top_down`, or `all`.
     #[arg(long, default_value = "all")]
     rig: String,
-    /// Override the spec's seed.
+    /// Override the spec's seed (a `scene.json` keeps its layout and its seed).
     #[arg(long)]
     seed: Option<u64>,
     /// Also write linear-light EXR images.
@@ -51,15 +57,9 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let resolved = if args.scene.ends_with(".json") {
-        scenes::ResolvedScene::load(std::path::Path::new(&args.scene))?
-    } else {
-        let mut spec = scenes::SceneSpec::load(&args.scene)?;
-        if let Some(seed) = args.seed {
-            spec.seed = seed;
-        }
-        spec.resolve().with_context(|| format!("resolving scene `{}`", args.scene))?
-    };
+    // A scene.json's views are rendered with its recorded seed, as they always have been.
+    let seed = if args.scene.ends_with(".json") { None } else { args.seed };
+    let resolved = scenes::load_scene(&args.scene, seed)?;
     let mut opts = RenderOptions::from_settings(&resolved.render, resolved.seed);
     if let Some(s) = args.spp {
         opts.spp = s;
@@ -80,15 +80,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     opts.height = args.height;
     opts.rigs = if args.rig == "all" { RigSelection::All } else { RigSelection::Named(args.rig.clone()) };
     opts.validate()?;
-    let total: usize = renderer::render::planned_rigs(&resolved, &opts)?.iter().map(|r| r.cameras.len()).sum();
+    let rigs = renderer::render::planned_rigs(&resolved, &opts)?;
+    renderer::render::check_memory(&rigs)?;
+    let added_to = (!args.force).then(|| existing_render_without(&args.out, &resolved, &rigs)).flatten();
+    let total: usize = rigs.iter().map(|r| r.cameras.len()).sum();
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} views  {elapsed} (eta {eta})  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let summary = renderer::render_scene(&resolved, &args.out, &opts, &|v, done, _| {
-        bar.set_message(format!("{}/{} {:.2} s", v.rig, v.camera, v.seconds));
-        bar.set_position(done as u64);
+    let adding = added_to.is_some();
+    let scene = added_to.unwrap_or(resolved);
+    let summary = write_out_folder(&args.out, args.force, adding, |dir| {
+        Ok(renderer::render_scene(&scene, dir, &opts, &|v, done, _| {
+            bar.set_message(format!("{}/{} {:.2} s", v.rig, v.camera, v.seconds));
+            bar.set_position(done as u64);
+        })?)
     })?;
     bar.finish_and_clear();
     let n = summary.views.len().max(1) as f64;
@@ -120,4 +127,77 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     println!("camera samples: {:.3} M/s", summary.samples_per_second() / 1e6);
     Ok(())
+}
+
+/// When `out` holds a render of `scene` (its `scene.json` has the same name, seed, desk,
+/// objects, lights and environment) without any of `rigs`, that scene with `rigs` taken from
+/// `scene`, so the rigs rendered before keep their cameras as rendered; otherwise `None`.
+fn existing_render_without(out: &Path, scene: &ResolvedScene, rigs: &[Rig]) -> Option<ResolvedScene> {
+    if rigs.iter().any(|r| out.join(&r.name).exists()) {
+        return None;
+    }
+    let mut before = ResolvedScene::load(&out.join("scene.json")).ok()?;
+    let same = (&before.name, before.seed, &before.desk, &before.objects, &before.lights, &before.environment)
+        == (&scene.name, scene.seed, &scene.desk, &scene.objects, &scene.lights, &scene.environment);
+    if !same {
+        return None;
+    }
+    for rig in rigs.iter().filter_map(|r| scene.rig(&r.name)) {
+        match before.rigs.iter_mut().find(|b| b.name == rig.name) {
+            Some(slot) => *slot = rig.clone(),
+            None => before.rigs.push(rig.clone()),
+        }
+    }
+    Some(before)
+}
+
+/// Whether `dir` is missing or an empty folder (a file there is an error).
+fn is_empty_folder(dir: &Path) -> anyhow::Result<bool> {
+    match std::fs::read_dir(dir) {
+        Ok(mut entries) => Ok(entries.next().is_none()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(true),
+        Err(e) if dir.exists() && !dir.is_dir() => bail!("--out {} is a file, not a folder ({e})", dir.display()),
+        Err(e) => Err(e).with_context(|| format!("reading --out {}", dir.display())),
+    }
+}
+
+/// Writes a command's output folder `out` with `write`: straight into it when it is missing or
+/// empty (or `add` says the command only adds to it); with `force`, into a fresh sibling folder
+/// that replaces `out` once everything is written, so stale files never sit beside new ones and
+/// a failed run leaves `out` as it was; otherwise a non-empty `out` is an error.
+pub fn write_out_folder<T>(
+    out: &Path,
+    force: bool,
+    add: bool,
+    write: impl FnOnce(&Path) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    if add || is_empty_folder(out)? {
+        return write(out);
+    }
+    if !force {
+        bail!("--out {} is not empty: give --force to replace its contents, or choose a new or empty folder", out.display());
+    }
+    let name = out.file_name().with_context(|| format!("--out {} has no folder name", out.display()))?.to_string_lossy();
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let staging = parent.join(format!(".{name}.new-{}", std::process::id()));
+    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+    for p in [&staging, &old] {
+        if p.exists() {
+            std::fs::remove_dir_all(p).with_context(|| format!("removing the leftover {}", p.display()))?;
+        }
+    }
+    let result = match write(&staging) {
+        Ok(r) => r,
+        Err(e) => {
+            std::fs::remove_dir_all(&staging).ok();
+            return Err(e);
+        }
+    };
+    std::fs::rename(out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
+    if let Err(e) = std::fs::rename(&staging, out) {
+        std::fs::rename(&old, out).ok();
+        return Err(e).with_context(|| format!("moving {} to {}", staging.display(), out.display()));
+    }
+    std::fs::remove_dir_all(&old).with_context(|| format!("removing the old contents {}", old.display()))?;
+    Ok(result)
 }

@@ -19,7 +19,7 @@ use renderer::integrator::ground_truth;
 use renderer::sensor::{PixelStatus, SensorConfig, SensorFrame, SensorModel, SensorRig, capture};
 use scenes::{Camera, ResolvedScene};
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Samples per square metre of true surface for the completeness figure (one per 1.5 mm × 1.5 mm).
@@ -144,21 +144,6 @@ struct Report<'a> {
     rgb_view_seconds: Option<f64>,
 }
 
-fn load_scene(arg: &str, seed: Option<u64>) -> anyhow::Result<ResolvedScene> {
-    if arg.ends_with(".json") {
-        let mut s = ResolvedScene::load(Path::new(arg))?;
-        if let Some(seed) = seed {
-            s.seed = seed;
-        }
-        return Ok(s);
-    }
-    let mut spec = scenes::SceneSpec::load(arg)?;
-    if let Some(seed) = seed {
-        spec.seed = seed;
-    }
-    spec.resolve().with_context(|| format!("resolving scene `{arg}`"))
-}
-
 /// Evaluates one frame against the straight-ray ground truth, per class of first surface.
 fn classify(scene: &RenderScene, resolved: &ResolvedScene, frame: &SensorFrame) -> Vec<(String, ClassStats)> {
     let cam = &frame.rig.camera;
@@ -188,7 +173,7 @@ fn classify(scene: &RenderScene, resolved: &ResolvedScene, frame: &SensorFrame) 
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let resolved = load_scene(&args.scene, args.seed)?;
+    let resolved = scenes::load_scene(&args.scene, args.seed)?;
     let mut cfg = SensorConfig {
         model: match args.model {
             ModelArg::StructuredLight => SensorModel::StructuredLight,

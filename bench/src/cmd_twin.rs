@@ -37,7 +37,7 @@ enum TwinCommand {
 
 #[derive(clap::Args)]
 struct Common {
-    /// The scene: a `scene.json` written by `glassgrasp scene`, or a preset name.
+    /// The scene: a `scene.json` written by `glassgrasp scene`, a spec TOML file or a preset name.
     #[arg(long)]
     scene: String,
     /// Robot: the UR3e with the 2F-85 (`arm`) or the 2F-85 alone (`floating`).
@@ -118,14 +118,30 @@ impl Common {
         }
     }
     fn load_scene(&self) -> anyhow::Result<ResolvedScene> {
-        let p = Path::new(&self.scene);
-        if !p.exists() && scenes::spec::PRESETS.iter().any(|(n, _)| *n == self.scene) {
-            return Ok(scenes::SceneSpec::load(&self.scene)?.resolve()?);
-        }
-        ResolvedScene::load(p).with_context(|| format!("loading scene `{}`", self.scene))
+        Ok(scenes::load_scene(&self.scene, None)?)
     }
 }
 
+/// Checks, before any simulation, that `path` can be written as a file: it is not a folder, and
+/// its nearest existing ancestor is a folder where a file can be created (a probe file is made
+/// there and removed again; nothing else is created).
+fn check_writable(flag: &str, path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        bail!("{flag} {} is a folder; give a file name", path.display());
+    }
+    let mut dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    while !dir.exists() {
+        dir = dir.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    }
+    if !dir.is_dir() {
+        bail!("{flag} {}: {} is a file, not a folder", path.display(), dir.display());
+    }
+    let probe = dir.join(format!(".glassgrasp-probe-{}", std::process::id()));
+    std::fs::File::create(&probe)
+        .with_context(|| format!("{flag} {}: cannot create a file in {}", path.display(), dir.display()))?;
+    std::fs::remove_file(&probe).ok();
+    Ok(())
+}
 /// The outcomes file of `twin run` / `twin bench`.
 #[derive(Serialize)]
 struct OutcomesFile<'a> {
@@ -187,6 +203,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(())
         }
         TwinCommand::Run(a) => {
+            check_writable("--out", &a.out)?;
+            if let Some(p) = &a.trajectory {
+                check_writable("--trajectory", p)?;
+            }
             let scene = a.common.load_scene()?;
             let opts = a.common.options();
             let grasps = twin::grasp::read_grasps(&a.grasps)?;
@@ -211,6 +231,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(())
         }
         TwinCommand::Bench(a) => {
+            if a.per_object == 0 {
+                bail!("--per-object must be at least 1 (grasps per object and direction)");
+            }
+            if a.threads == 0 {
+                bail!("--threads must be at least 1");
+            }
+            for (flag, p) in [("--out", &a.out), ("--grasps-out", &a.grasps_out)] {
+                if let Some(p) = p {
+                    check_writable(flag, p)?;
+                }
+            }
             let scene = a.common.load_scene()?;
             let opts = a.common.options();
             let grasps = reference_grasps(&scene, a.per_object);
