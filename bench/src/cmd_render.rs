@@ -40,7 +40,8 @@ pub struct Args {
     /// Which rig: `panoramic`, `top_down`, or `all`.
     #[arg(long, default_value = "all")]
     rig: String,
-    /// Override the spec's seed (a `scene.json` keeps its layout and its seed).
+    /// Seed: for a spec or preset, the scene's seed (layout and path tracing); for a
+    /// `scene.json`, only the path tracer's random numbers (the layout and the recorded seed stay).
     #[arg(long)]
     seed: Option<u64>,
     /// Also write linear-light EXR images.
@@ -57,10 +58,12 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    // A scene.json's views are rendered with its recorded seed, as they always have been.
-    let seed = if args.scene.ends_with(".json") { None } else { args.seed };
-    let resolved = scenes::load_scene(&args.scene, seed)?;
-    let mut opts = RenderOptions::from_settings(&resolved.render, resolved.seed);
+    // A scene.json keeps its layout and recorded seed; `--seed` then draws other samples only
+    // (the clean references of held-out views must not share the training images' samples).
+    let json = args.scene.ends_with(".json");
+    let resolved = scenes::load_scene(&args.scene, if json { None } else { args.seed })?;
+    let sampler_seed = if json { args.seed.unwrap_or(resolved.seed) } else { resolved.seed };
+    let mut opts = RenderOptions::from_settings(&resolved.render, sampler_seed);
     if let Some(s) = args.spp {
         opts.spp = s;
     }

@@ -152,3 +152,31 @@ fn twin_takes_a_spec_like_the_other_commands_and_checks_its_flags_first() {
     assert!(e.contains("--grasps-out"), "{e}");
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn seed_on_a_scene_json_draws_other_samples_of_the_same_scene() {
+    // The benchmark's clean references render the held-out views of a scene.json with another
+    // seed: their samples must be independent of the training images' (it used to be ignored).
+    let base = tmp("json-seed");
+    let scene = base.join("scene");
+    succeeds(&["scene", "--scene", "tiny", "--out", s(&scene)]);
+    let json = scene.join("scene.json");
+    let image = |seed: Option<&str>, name: &str| {
+        let out = base.join(name);
+        let mut a = vec!["render", "--scene", s(&json), "--out", s(&out), "--spp", "2", "--rig", "top_down"];
+        if let Some(seed) = seed {
+            a.extend(["--seed", seed]);
+        }
+        succeeds(&a);
+        let images = out.join("top_down/images");
+        let first = std::fs::read_dir(&images).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).min().unwrap();
+        (std::fs::read(&first).unwrap(), std::fs::read_to_string(out.join("scene.json")).unwrap())
+    };
+    let (plain, plain_json) = image(None, "plain");
+    let (again, _) = image(None, "again");
+    let (other, other_json) = image(Some("12345"), "other");
+    assert_eq!(plain, again, "same seed, same image");
+    assert_ne!(plain, other, "--seed on a scene.json changed nothing");
+    assert_eq!(plain_json, other_json, "the scene itself (layout, recorded seed) is unchanged");
+    std::fs::remove_dir_all(base).ok();
+}
