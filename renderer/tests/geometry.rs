@@ -75,3 +75,57 @@ fn rays_through_shared_edges_and_vertices_of_a_closed_mesh_never_leak() {
     }
     assert!(misses.is_empty(), "{} of {rays} rays leaked through the mesh, e.g. {:?}", misses.len(), &misses[..misses.len().min(5)]);
 }
+
+/// Mean radiance (luminance) over the lower third of the cup's pixels, and its standard error from
+/// two renders with independent seeds.
+fn base_radiance(resolved: &scenes::ResolvedScene, cup: u16, camera: &scenes::Camera) -> (f64, f64) {
+    use renderer::{RenderOptions, RenderScene, render_view};
+    let scene = RenderScene::from_resolved(resolved).unwrap();
+    let renders: Vec<_> = [5u64, 6]
+        .iter()
+        .map(|&seed| {
+            let mut o = RenderOptions::from_settings(&resolved.render, seed);
+            o.spp = 64;
+            render_view(&scene, camera, 1, &o).0
+        })
+        .collect();
+    let w = camera.width as usize;
+    let rows: Vec<usize> = renders[0].mask.iter().enumerate().filter(|(_, m)| **m == cup).map(|(i, _)| i / w).collect();
+    let (top, bottom) = (*rows.iter().min().unwrap(), *rows.iter().max().unwrap());
+    let cut = bottom - (bottom - top) / 3;
+    let pixels: Vec<usize> = (0..renders[0].mask.len()).filter(|&i| renders[0].mask[i] == cup && i / w >= cut).collect();
+    let lum = |v: Vec3| (0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z) as f64;
+    let n = pixels.len() as f64;
+    let mean = pixels.iter().map(|&i| 0.5 * (lum(renders[0].rgb[i]) + lum(renders[1].rgb[i]))).sum::<f64>() / n;
+    // Var of one pixel's estimate from the difference of the two renders; the mean of n pixels
+    // of two renders each has variance var / (2n).
+    let var = pixels.iter().map(|&i| (lum(renders[0].rgb[i]) - lum(renders[1].rgb[i])).powi(2) / 2.0).sum::<f64>() / n;
+    (mean, (var / (2.0 * n)).sqrt())
+}
+
+#[test]
+fn a_glass_standing_on_the_desk_renders_as_one_lifted_a_fifth_of_a_millimetre() {
+    // The desk sits 10 µm under every object; before the setback, rays leaving the desk under a
+    // glass skipped its bottom and the base rendered 6–13 % too bright.
+    let resolved = scenes::SceneSpec::load("tiny").unwrap().resolve().unwrap();
+    let cup = resolved.objects.iter().find(|o| o.shape.kind() == "cylindrical_cup").unwrap();
+    let base = cup.world_from_object.translation;
+    let eye = base + Vec3::new(0.0, -0.22, 0.045);
+    let camera = scenes::Camera::look_at("base", 64, 48, 0.35, eye, base + Vec3::new(0.0, 0.0, 0.012));
+    let standing = base_radiance(&resolved, cup.id, &camera);
+    let mut lifted_scene = resolved.clone();
+    for o in &mut lifted_scene.objects {
+        o.world_from_object.translation.z += 2e-4;
+    }
+    let lifted = base_radiance(&lifted_scene, cup.id, &camera);
+    let sigma = (standing.1.powi(2) + lifted.1.powi(2)).sqrt();
+    let diff = standing.0 - lifted.0;
+    assert!(
+        diff.abs() < 4.0 * sigma + 0.01 * lifted.0,
+        "the base standing on the desk {:.4} vs lifted 0.2 mm {:.4} (difference {:+.1} %, σ {:.4})",
+        standing.0,
+        lifted.0,
+        100.0 * diff / lifted.0,
+        sigma
+    );
+}
