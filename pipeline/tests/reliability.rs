@@ -201,10 +201,66 @@ fn a_checkpoint_with_a_zero_width_layer_is_an_error_not_a_panic() {
     let header = String::from_utf8(bytes[16..16 + n].to_vec()).unwrap();
     assert!(header.contains("\"color_hidden\":8"), "{header}");
     bytes.splice(16..16 + n, header.replace("\"color_hidden\":8", "\"color_hidden\":0").into_bytes());
+    reseal(&mut bytes);
     std::fs::write(&path, &bytes).unwrap();
     let e = checkpoint::load(&path).unwrap_err().to_string();
     assert!(e.contains("model.ggnerf") && e.contains("config.color_hidden"), "{e}");
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// Replaces the trailing checksum of an edited checkpoint with that of its new contents.
+fn reseal(bytes: &mut Vec<u8>) {
+    bytes.truncate(bytes.len() - 8);
+    let sum = pipeline::complete::prior::fnv1a64(bytes);
+    bytes.extend_from_slice(&sum.to_le_bytes());
+}
+
+/// A saved checkpoint of the tiny model, in its own folder (removed by the caller).
+fn saved_checkpoint(tag: &str) -> (Trainer, PathBuf) {
+    let data = tiny_data([0.5, 0.5, 0.5, 1.0]);
+    let t = Trainer::new(tiny_config(), &data, vec![0, 1]).unwrap();
+    let dir = std::env::temp_dir().join(format!("gg-reliability-{tag}-{}", std::process::id()));
+    let path = dir.join("model.ggnerf");
+    checkpoint::save(&t, &path).unwrap();
+    (t, path)
+}
+
+/// Was: a flipped bit in the tensors was loaded as a different model (issue 22 item 3).
+#[test]
+fn a_checkpoint_with_a_flipped_byte_is_refused_naming_the_checksum() {
+    let (_, path) = saved_checkpoint("flip");
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    // A byte inside the first tensor (the hash encoding).
+    bytes[16 + n + 5] ^= 0x10;
+    std::fs::write(&path, &bytes).unwrap();
+    let e = checkpoint::load(&path).unwrap_err().to_string();
+    assert!(e.contains("model.ggnerf") && e.contains("checksum mismatch"), "{e}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+/// Was: an all-NaN model (written by hand or by an old build) loaded and rendered black.
+#[test]
+fn a_checkpoint_with_nan_weights_is_refused_naming_the_tensor() {
+    let (t, path) = saved_checkpoint("nan");
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    let start = 16 + n;
+    let len = t.model.encoding.params.len();
+    for v in bytes[start..start + 4 * len].chunks_exact_mut(4) {
+        v.copy_from_slice(&f32::NAN.to_le_bytes());
+    }
+    reseal(&mut bytes);
+    std::fs::write(&path, &bytes).unwrap();
+    let e = checkpoint::load(&path).unwrap_err().to_string();
+    assert!(e.contains("model.ggnerf") && e.contains("`encoding`[0] is NaN"), "{e}");
+    // The first layout (no checksum) is checked for finiteness too.
+    bytes.truncate(bytes.len() - 8);
+    bytes[..8].copy_from_slice(b"GGNERF01");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = checkpoint::load(&path).unwrap_err().to_string();
+    assert!(e.contains("model.ggnerf") && e.contains("`encoding`[0] is NaN"), "{e}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }
 
 /// A checkpoint written before `floor_coverage` and `loss` existed was trained in the scene bound
@@ -223,6 +279,9 @@ fn a_checkpoint_from_before_the_floor_bound_keeps_the_scene_bound() {
     let old = header.replace("\"floor_coverage\":0.9,", "").replace("\"loss\":\"huber\",", "");
     assert_eq!(old.len() + 36, header.len(), "both fields removed: {header}");
     bytes.splice(8..16 + n, (old.len() as u64).to_le_bytes().into_iter().chain(old.into_bytes()));
+    // The first layout: magic GGNERF01 and no checksum.
+    bytes.truncate(bytes.len() - 8);
+    bytes[..8].copy_from_slice(b"GGNERF01");
     std::fs::write(&path, &bytes).unwrap();
     let loaded = checkpoint::load(&path).unwrap();
     assert_eq!(loaded.model.bound, loaded.model.region);

@@ -4,25 +4,34 @@
 //!
 //! | bytes | content |
 //! |---|---|
-//! | 8 | magic `GGNERF01` |
+//! | 8 | magic `GGNERF02` |
 //! | 8 | u64 length n of the header |
 //! | n | UTF-8 JSON header: `config`, `bound` (the scene bound), `step`, `rays_per_step`, `train_views`, `cameras` (OpenCV), `tensors` (names and lengths, in file order) |
 //! | … | the tensors' f32 values, one after another in the header's order |
+//! | 8 | u64 FNV-1a 64 of every byte before it (as the prior file) |
 //!
 //! Tensors: `encoding`, `density.<i>.w`, `color.<i>.w`, `background.<i>.w`, the Adam moments `adam.<name>.m` /
 //! `adam.<name>.v` of each of those, and `grid.density` (decayed max σ, 1/m). The file is written to
 //! a temporary name and renamed.
+//!
+//! A file whose checksum does not match, or with a non-finite value in any tensor, is refused
+//! naming the file. Checkpoints of the first layout (magic `GGNERF01`, no checksum) still load,
+//! their values checked for finiteness only.
 use super::data::Aabb;
 use super::model::{ColorLoss, NerfConfig, NerfModel};
 use super::occupancy::OccupancyGrid;
 use super::train::Trainer;
+use crate::complete::prior::fnv1a64;
 use crate::error::{PipelineError, Result};
 use crate::nn::AdamState;
 use scenes::Camera;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"GGNERF01";
+/// Magic of the current layout (with the trailing checksum).
+const MAGIC: &[u8; 8] = b"GGNERF02";
+/// Magic of the first layout, without a checksum.
+const MAGIC_V1: &[u8; 8] = b"GGNERF01";
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -92,17 +101,32 @@ pub fn save(trainer: &Trainer, path: &Path) -> Result<()> {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
     }
+    let sum = fnv1a64(&bytes);
+    bytes.extend_from_slice(&sum.to_le_bytes());
     write_atomic(path, &bytes)
 }
 
-/// Loads a checkpoint written by [`save`]. Sizes are checked against the configuration, so a
-/// truncated or mismatched file is an error naming the tensor.
+/// Loads a checkpoint written by [`save`]. The checksum is verified and sizes are checked against
+/// the configuration, so a corrupt, truncated or mismatched file is an error naming the file and
+/// the checksum or tensor; so is a non-finite value in any tensor.
 pub fn load(path: &Path) -> Result<Trainer> {
-    let bytes = std::fs::read(path).map_err(|e| PipelineError::io(path, e))?;
+    let file = std::fs::read(path).map_err(|e| PipelineError::io(path, e))?;
     let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(bad("not a glassgrasp NeRF checkpoint (magic GGNERF01 missing)".into()));
-    }
+    let bytes = match file.get(..8) {
+        Some(m) if m == MAGIC && file.len() >= 24 => {
+            let (body, tail) = file.split_at(file.len() - 8);
+            let stored = u64::from_le_bytes(tail.try_into().map_err(|_| bad("checksum unreadable".into()))?);
+            let actual = fnv1a64(body);
+            if stored != actual {
+                return Err(bad(format!(
+                    "checksum mismatch (stored {stored:016x}, computed {actual:016x}): the checkpoint is corrupt or truncated; train it again"
+                )));
+            }
+            body
+        }
+        Some(m) if m == MAGIC_V1 && file.len() >= 16 => &file[..],
+        _ => return Err(bad("not a glassgrasp NeRF checkpoint (magic GGNERF02 or GGNERF01 missing)".into())),
+    };
     let n = u64::from_le_bytes(bytes[8..16].try_into().map_err(|_| bad("header length".into()))?) as usize;
     let json = bytes.get(16..16usize.saturating_add(n)).ok_or_else(|| bad(format!("header of {n} bytes is cut off")))?;
     let raw: serde_json::Value = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
@@ -158,6 +182,7 @@ pub fn load(path: &Path) -> Result<Trainer> {
     if pos != bytes.len() {
         return Err(bad(format!("{} trailing bytes", bytes.len() - pos)));
     }
+    t.check_finite().map_err(|e| bad(e.to_string()))?;
     // The bitfield as the last update (step 1, then every `update_interval`) left it.
     let (cfg, dt, step) = (t.model.config.occupancy.clone(), t.model.step_size(), t.step);
     let interval = cfg.update_interval.max(1);
