@@ -6,13 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum PipelineError {
-    /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    /// A file could not be read or written. The OS error is part of the message and not also a
+    /// `source()`, so an error chain (`{:#}`) prints it once.
+    #[error("{path}: {error}")]
     Io {
         /// The file concerned.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A file is malformed.
     #[error("{path}: {message}")]
@@ -84,8 +85,8 @@ pub enum PipelineError {
 
 impl PipelineError {
     /// Shorthand for [`PipelineError::Io`].
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        PipelineError::Io { path: path.into(), source }
+    pub fn io(path: impl Into<PathBuf>, error: std::io::Error) -> Self {
+        PipelineError::Io { path: path.into(), error }
     }
     /// Shorthand for [`PipelineError::Invalid`].
     pub fn invalid(what: impl Into<String>, reason: impl Into<String>) -> Self {

@@ -553,7 +553,8 @@ pub fn encode_ply(cloud: &PointCloud, encoding: PlyEncoding) -> Result<Vec<u8>> 
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, creating
-/// the folder when needed.
+/// the folder when needed. When the write or the rename fails (a full disk, `path` a folder) the
+/// temporary file is removed and `path` is left as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| PipelineError::io(dir, e))?;
@@ -561,8 +562,33 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp_name = path.file_name().map(|f| f.to_os_string()).unwrap_or_default();
     tmp_name.push(format!(".tmp{}", std::process::id()));
     let tmp = path.with_file_name(tmp_name);
-    std::fs::write(&tmp, bytes).map_err(|e| PipelineError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| PipelineError::io(path, e))
+    let written = std::fs::write(&tmp, bytes)
+        .map_err(|e| PipelineError::io(&tmp, e))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| PipelineError::io(path, e)));
+    if written.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    written
+}
+
+/// Checks, before any expensive work, that output files can be written into the folder `dir`:
+/// creates it (with its parents) and writes and removes a probe file in it. The error names the
+/// folder.
+pub fn check_output_folder(dir: &Path) -> Result<()> {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    std::fs::create_dir_all(dir).map_err(|e| PipelineError::io(dir, e))?;
+    let probe = dir.join(format!(".glassgrasp-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| PipelineError::io(dir, e))?;
+    std::fs::remove_file(&probe).map_err(|e| PipelineError::io(&probe, e))
+}
+
+/// Checks, before any expensive work, that [`write_atomic`] can write the file `path`: it is not
+/// a folder, and its folder passes [`check_output_folder`].
+pub fn check_output_file(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(PipelineError::invalid("output file", format!("{} is a folder; give a file name", path.display())));
+    }
+    check_output_folder(path.parent().unwrap_or(Path::new(".")))
 }
 
 #[cfg(test)]
@@ -610,6 +636,37 @@ mod tests {
                 assert_close(&c, &back);
             }
         }
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    /// Was: a failed rename (or a full disk) left `<name>.tmp<pid>` behind (issue 22 item 11).
+    #[test]
+    fn a_failed_write_leaves_no_temporary_file() {
+        let dir = std::env::temp_dir().join(format!("gg-ply-atomic-{}", std::process::id()));
+        let target = dir.join("taken");
+        std::fs::create_dir_all(target.join("inside")).unwrap();
+        let e = write_atomic(&target, b"bytes").unwrap_err().to_string();
+        assert!(e.contains("taken"), "{e}");
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, ["taken"], "left behind: {names:?}");
+        assert!(target.join("inside").is_dir(), "the folder was changed");
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn output_checks_create_the_folder_and_refuse_a_folder_as_a_file() {
+        let dir = std::env::temp_dir().join(format!("gg-ply-check-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        check_output_file(&dir.join("a/b/out.json")).unwrap();
+        assert!(dir.join("a/b").is_dir());
+        assert_eq!(std::fs::read_dir(dir.join("a/b")).unwrap().count(), 0, "the probe was left behind");
+        let e = check_output_file(&dir.join("a")).unwrap_err().to_string();
+        assert!(e.contains("is a folder"), "{e}");
+        // A folder under a file cannot be made.
+        std::fs::write(dir.join("file"), b"x").unwrap();
+        let e = check_output_folder(&dir.join("file/sub")).unwrap_err().to_string();
+        assert!(e.contains("file/sub") || e.contains("file"), "{e}");
         std::fs::remove_dir_all(dir).ok();
     }
 
