@@ -202,6 +202,31 @@ fn bad_frames_are_errors_naming_frame_and_field() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// Was: a mask or depth map named in `transforms.json` but missing was skipped without a word,
+/// and `--data <folder>` failed with a bare "Is a directory" (issue 22 items 5 and 14).
+#[test]
+fn missing_named_masks_and_depths_and_a_folder_are_errors_saying_what_to_do() {
+    let dir = tmp("named");
+    let (path, _) = write_scene(&dir, 3, 16, 12);
+    let all = LoadOptions { masks: true, depth: true };
+    assert!(Dataset::load(&path, all).is_ok());
+    let mut tj = TransformsJson::load(&path).unwrap();
+    tj.frames[1].mask_path = Some("mask/view_001.png".into());
+    tj.write(&path).unwrap();
+    let e = Dataset::load(&path, all).unwrap_err().to_string();
+    assert!(e.contains("frames[1].mask_path") && e.contains("view_001.png") && e.contains("not found"), "{e}");
+    // Not asked for: not read, so not missed.
+    assert!(Dataset::load(&path, LoadOptions { masks: false, depth: true }).is_ok());
+    tj.frames[1].mask_path = None;
+    tj.frames[2].depth_file_path = Some("depth/view_002.exr".into());
+    tj.write(&path).unwrap();
+    let e = Dataset::load(&path, all).unwrap_err().to_string();
+    assert!(e.contains("frames[2].depth_file_path") && e.contains("view_002.exr") && e.contains("not found"), "{e}");
+    let e = Dataset::load(&dir, all).unwrap_err().to_string();
+    assert!(e.contains("is a folder") && e.contains(&*path.to_string_lossy()), "{e}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     let dir = tmp("train");

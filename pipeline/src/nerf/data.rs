@@ -88,9 +88,10 @@ pub struct Dataset {
 /// What to load besides the images.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct LoadOptions {
-    /// Load the instance masks named by `mask_path`, where present.
+    /// Load the instance masks named by `mask_path`; a named mask that is missing is an error.
     pub masks: bool,
-    /// Load the depth maps named by `depth_file_path`, where present (for evaluation).
+    /// Load the depth maps named by `depth_file_path` (for evaluation); a named map that is
+    /// missing is an error.
     pub depth: bool,
 }
 
@@ -102,6 +103,15 @@ fn parse_err(path: &Path, message: String) -> PipelineError {
 /// original layout (`camera_angle_x` instead of `fl_x`, no `w`/`h`) is normalised first, taking the
 /// size from the first image.
 pub fn load_transforms(path: &Path) -> Result<TransformsJson> {
+    if path.is_dir() {
+        let inside = path.join("transforms.json");
+        let hint = if inside.is_file() {
+            format!("give the file: {}", inside.display())
+        } else {
+            "give the data set's transforms.json (`glassgrasp render` writes one per rig)".into()
+        };
+        return Err(parse_err(path, format!("is a folder, not a transforms.json; {hint}")));
+    }
     match TransformsJson::load(path) {
         Ok(t) => Ok(t),
         Err(first) => {
@@ -141,10 +151,12 @@ pub fn load_transforms(path: &Path) -> Result<TransformsJson> {
             obj.entry("w").or_insert((w as u64).into());
             obj.entry("h").or_insert((h as u64).into());
             let normalised = std::env::temp_dir().join(format!("gg-nerf-transforms-{}-{}.json", std::process::id(), text.len()));
-            std::fs::write(&normalised, serde_json::to_string(&v).unwrap_or_default())
-                .map_err(|e| PipelineError::io(&normalised, e))?;
-            let t = TransformsJson::load(&normalised)
-                .map_err(|e| parse_err(path, e.to_string().replace(&*normalised.to_string_lossy(), "")));
+            let t = std::fs::write(&normalised, serde_json::to_string(&v).unwrap_or_default())
+                .map_err(|e| PipelineError::io(&normalised, e))
+                .and_then(|()| {
+                    TransformsJson::load(&normalised)
+                        .map_err(|e| parse_err(path, e.to_string().replace(&*normalised.to_string_lossy(), "")))
+                });
             std::fs::remove_file(&normalised).ok();
             t
         }
@@ -241,24 +253,32 @@ impl Dataset {
             let mut mask = None;
             if let (true, Some(m)) = (options.masks, &frame.mask_path) {
                 let mp = dir.join(m);
-                if mp.is_file() {
-                    let (mw, mh, ids) = read_mask(&mp).map_err(|e| field_err("mask_path", e.to_string()))?;
-                    if (mw, mh) != (w, h) {
-                        return Err(field_err("mask_path", format!("mask is {mw}×{mh} but the image is {w}×{h}")));
-                    }
-                    mask = Some(ids);
+                if !mp.is_file() {
+                    return Err(field_err(
+                        "mask_path",
+                        format!("`{}` not found (render the data set again, or remove the field)", mp.display()),
+                    ));
                 }
+                let (mw, mh, ids) = read_mask(&mp).map_err(|e| field_err("mask_path", e.to_string()))?;
+                if (mw, mh) != (w, h) {
+                    return Err(field_err("mask_path", format!("mask is {mw}×{mh} but the image is {w}×{h}")));
+                }
+                mask = Some(ids);
             }
             let mut depth = None;
             if let (true, Some(d)) = (options.depth, &frame.depth_file_path) {
                 let dp = dir.join(d);
-                if dp.is_file() {
-                    let (dw, dh, z) = read_depth(&dp).map_err(|e| field_err("depth_file_path", e.to_string()))?;
-                    if (dw, dh) != (w, h) {
-                        return Err(field_err("depth_file_path", format!("depth is {dw}×{dh} but the image is {w}×{h}")));
-                    }
-                    depth = Some(z);
+                if !dp.is_file() {
+                    return Err(field_err(
+                        "depth_file_path",
+                        format!("`{}` not found (render the data set again, or remove the field)", dp.display()),
+                    ));
                 }
+                let (dw, dh, z) = read_depth(&dp).map_err(|e| field_err("depth_file_path", e.to_string()))?;
+                if (dw, dh) != (w, h) {
+                    return Err(field_err("depth_file_path", format!("depth is {dw}×{dh} but the image is {w}×{h}")));
+                }
+                depth = Some(z);
             }
             views.push(View { camera, rgba, mask, depth });
         }
