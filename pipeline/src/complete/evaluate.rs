@@ -138,8 +138,18 @@ pub fn synthetic_observation(
     cfg: &PartialViewConfig,
     seed: u64,
 ) -> Result<SyntheticObject> {
-    if cfg.points == 0 || cfg.truth_points == 0 || !(0.0..1.0).contains(&cfg.removed_fraction) {
-        return Err(PipelineError::invalid("partial view", "points ≥ 1, truth_points ≥ 1 and removed_fraction in [0, 1)"));
+    if cfg.points == 0
+        || cfg.truth_points == 0
+        || !(0.0..1.0).contains(&cfg.removed_fraction)
+        || !(cfg.noise_std.is_finite() && cfg.noise_std >= 0.0)
+    {
+        return Err(PipelineError::invalid(
+            "partial view",
+            format!(
+                "points ≥ 1 ({}), truth_points ≥ 1 ({}), removed_fraction in [0, 1) ({}) and noise_std ≥ 0 m ({}) are needed",
+                cfg.points, cfg.truth_points, cfg.removed_fraction, cfg.noise_std
+            ),
+        ));
     }
     let sdf = MeshSdf::new(&shape.glassware.mesh(), shape.glassware.family())?;
     let truth = sdf.surface_samples(cfg.truth_points, rng::hash(seed, &[1]))?;

@@ -20,6 +20,10 @@ use serde::{Deserialize, Serialize};
 /// Number of columns of graspnetAPI's grasp array (`GRASP_ARRAY_LEN`).
 pub const GRASP_ARRAY_LEN: usize = 17;
 
+/// Largest |coordinate| of a grasp translation read from a file, m: a grasp farther from the
+/// world origin than this lies in no scene (a desk is a metre across).
+pub const MAX_GRASP_DISTANCE: f64 = 1e3;
+
 /// Dimensions of a parallel-jaw gripper, m. Defaults are the Robotiq 2F-85's:
 ///
 /// | field | default | source |
@@ -186,8 +190,9 @@ impl Grasp {
         ]
     }
     /// A grasp from a graspnetAPI row. Fields the row lacks (μ_min, contacts) are derived or
-    /// zero: μ_min = 1.1 − score. Rejects non-finite values, a negative object id and a rotation
-    /// that is not orthonormal (tolerance 1e-3).
+    /// zero: μ_min = 1.1 − score. Rejects values not finite in f32, a negative width, height or
+    /// depth, a translation farther than [`MAX_GRASP_DISTANCE`] from the origin, a negative object
+    /// id and a rotation that is not orthonormal (tolerance 1e-3).
     pub fn from_row(row: &[f64]) -> crate::Result<Grasp> {
         if row.len() != GRASP_ARRAY_LEN {
             return Err(crate::PipelineError::invalid(
@@ -195,8 +200,18 @@ impl Grasp {
                 format!("has {} columns, expected {GRASP_ARRAY_LEN}", row.len()),
             ));
         }
-        if let Some(i) = row.iter().position(|v| !v.is_finite()) {
-            return Err(crate::PipelineError::invalid("grasp row", format!("column {i} is not finite")));
+        if let Some(i) = row.iter().position(|v| !(*v as f32).is_finite()) {
+            return Err(crate::PipelineError::invalid("grasp row", format!("column {i} ({}) is not a finite f32", row[i])));
+        }
+        if let Some(i) = (1..4).find(|&i| row[i] < 0.0) {
+            let name = ["width", "height", "depth"][i - 1];
+            return Err(crate::PipelineError::invalid("grasp row", format!("{name} (column {i}) {} m is negative", row[i])));
+        }
+        if let Some(i) = (13..16).find(|&i| row[i].abs() > MAX_GRASP_DISTANCE) {
+            return Err(crate::PipelineError::invalid(
+                "grasp row",
+                format!("translation (column {i}) {} m is farther than {MAX_GRASP_DISTANCE} m from the origin", row[i]),
+            ));
         }
         let f = |i: usize| row[i] as f32;
         let rotation = Mat3::from_cols(Vec3::new(f(4), f(7), f(10)), Vec3::new(f(5), f(8), f(11)), Vec3::new(f(6), f(9), f(12)));
@@ -288,6 +303,19 @@ mod tests {
         bad[4] = 2.0;
         assert!(Grasp::from_row(&bad).is_err());
         assert!(Grasp::from_row(&row[..16]).is_err());
+        // Was: a translation of 1e30 m was read (and scored as an ordinary `empty`); 1e300
+        // became an infinite f32 (issue 22 item 5).
+        for (col, v, says) in [
+            (13, 1e30, "translation (column 13)"),
+            (15, -2e3, "translation (column 15)"),
+            (14, 1e300, "column 14"),
+            (1, -0.01, "width (column 1)"),
+        ] {
+            let mut bad = row;
+            bad[col] = v;
+            let e = Grasp::from_row(&bad).unwrap_err().to_string();
+            assert!(e.contains(says), "{col}: {e}");
+        }
     }
 
     #[test]

@@ -105,6 +105,9 @@ impl Default for PoseConfig {
     }
 }
 
+/// The names [`SymmetryClass`] is written with (`class` of a pose in `segmentation.json`).
+pub const SYMMETRY_CLASS_NAMES: [&str; 4] = ["revolute", "key_region", "prismatic", "irregular"];
+
 /// The symmetry class of an object, from its footprint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(tag = "class", rename_all = "snake_case")]
@@ -342,4 +345,18 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
 pub fn angle_difference(a: f32, b: f32, period: f32) -> f32 {
     let d = (a - b).rem_euclid(period);
     d.min(period - d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn class_names_are_the_serialised_names() {
+        let classes =
+            [SymmetryClass::Revolute, SymmetryClass::KeyRegion, SymmetryClass::Prismatic { sides: 3 }, SymmetryClass::Irregular];
+        for (c, name) in classes.iter().zip(SYMMETRY_CLASS_NAMES) {
+            assert_eq!(serde_json::to_value(c).unwrap()["class"], name);
+        }
+    }
 }
