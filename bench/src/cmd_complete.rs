@@ -54,6 +54,15 @@ fn floats<const N: usize>(v: &serde_json::Value, what: &str) -> anyhow::Result<[
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Checked before any completion: a misspelt class would skip every object without a word.
+    let names = pipeline::pose::SYMMETRY_CLASS_NAMES;
+    if let Some(c) = args.classes.iter().find(|c| !names.contains(&c.as_str())) {
+        bail!("invalid value for `--classes`: `{c}` (the symmetry classes are {})", names.join(", "));
+    }
+    if args.iterations == 0 {
+        bail!("invalid value for `--iterations`: 0 (must be at least 1)");
+    }
+    pipeline::cloud::ply::check_output_folder(&args.out)?;
     let prior = Prior::load(&args.prior)?;
     let seg_path = args.segments.join("segmentation.json");
     let text = std::fs::read_to_string(&seg_path).with_context(|| format!("reading {}", seg_path.display()))?;

@@ -3,8 +3,8 @@
 use crate::dataset::config::DatasetConfig;
 use crate::dataset::manifest::{self, RunSummary};
 use crate::dataset::scene;
+use crate::progress::Progress;
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -52,10 +52,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("invalid value for `--count`: 0 (must be at least 1)");
     }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
-    if let Some(k) = args.scene
-        && k >= args.count
-    {
-        bail!("invalid value for `--scene`: {k} (must be below --count {})", args.count);
+    if let Some(k) = args.scene {
+        if k >= args.count {
+            bail!("invalid value for `--scene`: {k} (must be below --count {})", args.count);
+        }
+        if k % shards != shard {
+            bail!(
+                "--scene {k} is not in --shard {shard}/{shards} (that shard makes the scenes ≡ {shard} mod {shards}): give its shard {}/{shards}, or leave out --shard",
+                k % shards
+            );
+        }
     }
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 {
@@ -78,13 +84,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     manifest::write_static_files(&args.out, &cfg)?;
-    let bar = ProgressBar::new(pending.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scenes  {elapsed} (eta {eta}, {per_sec})  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = Progress::new(
+        "generate",
+        pending.len() as u64,
+        "scenes",
+        "{bar:40} {pos}/{len} scenes  {elapsed} (eta {eta}, {per_sec})  {msg}",
     );
     if skipped > 0 {
-        bar.println(format!("{skipped} scene(s) of this share already finished: skipped"));
+        bar.println(&format!("{skipped} scene(s) of this share already finished: skipped"));
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("starting the worker threads")?;
     let results: Vec<(usize, anyhow::Result<scene::SceneRecord>)> = pool.install(|| {
@@ -98,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             })
             .collect()
     });
-    bar.finish_and_clear();
+    bar.finish();
     // Empty once every scene in flight is done (another shard may still be using it).
     std::fs::remove_dir(args.out.join(".staging")).ok();
     let seconds = start.elapsed().as_secs_f64();

@@ -149,6 +149,23 @@ fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
     Ok((out, Some((Vec3::from_array(normal), offset))))
 }
 
+/// Refuses a `glassgrasp segment` folder as `--segments` with `--truth`: its segment ids are the
+/// segmentation's own (0, 1, … in discovery order), not the scene's instance ids, so no grasp
+/// could be scored on the object it was meant for. A folder whose segments were renamed to the
+/// instance ids (the benchmark's `match` stage writes one, without `poses`) is accepted.
+fn check_segment_ids(dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join("segmentation.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    if json.get("poses").is_some() {
+        bail!(
+            "{} was written by `glassgrasp segment`: its segment ids (0, 1, …) are not the instance ids of the --truth scene, so its grasps cannot be scored against it. Give a folder with the segments renamed to the objects they cover (the benchmark's `methods/<method>/match/`), or leave out --truth",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut config: GraspConfig = match &args.config {
@@ -160,6 +177,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         config.seeds_per_object = s;
     }
     config.validate()?;
+    // Everything is checked before the prediction: the AP's K, the output folder, the truth scene
+    // and whether the segment ids can be compared with it.
+    if args.ap_top_k == 0 {
+        bail!("invalid value for `--ap-top-k`: 0 (must be at least 1; graspnetAPI uses 50)");
+    }
+    pipeline::cloud::ply::check_output_folder(&args.out)?;
+    if let (Some(dir), Some(_)) = (&args.segments, &args.truth) {
+        check_segment_ids(dir)?;
+    }
+    let truth_scene = args.truth.as_deref().map(load_scene).transpose()?;
     let t_read = Instant::now();
     let mut truth_name = args.truth.clone();
     // The desk plane the gripper must stay above: the segmentation's fit, or in --sample mode
@@ -244,7 +271,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("no grasps: {reason}");
     }
     if let Some(truth) = &truth_name {
-        let scene = load_scene(truth)?;
+        let scene = match truth_scene {
+            Some(scene) => scene,
+            None => load_scene(truth)?,
+        };
         let t1 = Instant::now();
         let eval = grasp_eval::evaluate(&scene, &prediction.grasps, &config.gripper, args.ap_top_k)?;
         let eval_s = t1.elapsed().as_secs_f64();

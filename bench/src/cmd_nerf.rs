@@ -1,5 +1,6 @@
 //! `glassgrasp nerf`: train the CPU NeRF on a `transforms.json`, evaluate held-out views, and
 //! extract the density point cloud.
+use crate::progress::Progress;
 use anyhow::{Context, bail};
 use pipeline::nerf::{self, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, Trainer, ViewMetrics, checkpoint};
 use serde::Serialize;
@@ -243,23 +244,30 @@ fn score(
     Ok(res)
 }
 
-/// [`score`] on the held-out views with renders into `out`, and against the clean references in
-/// `reference` (a `transforms.json`) when given: an error when none of them is held out.
+/// The clean references of `--reference` (a `transforms.json`), read before any work; an error
+/// when none of them is one of the `held_out` views of `data`.
+fn load_reference(path: Option<&Path>, data: &Dataset, held_out: &[usize]) -> anyhow::Result<Option<Dataset>> {
+    let Some(p) = path else { return Ok(None) };
+    let clean = Dataset::load(p, LoadOptions::default())?;
+    if !held_out.iter().any(|&v| clean.views.iter().any(|c| c.camera.name == data.views[v].camera.name)) {
+        bail!("--reference {}: none of its views is a held-out view of {}", p.display(), data.path.display());
+    }
+    Ok(Some(clean))
+}
+
+/// [`score`] on the held-out views with renders into `out`, and against the clean references
+/// (from [`load_reference`]) when given.
 fn score_held_out(
     trainer: &Trainer,
     data: &Dataset,
     held_out: &[usize],
     glass: &[u16],
     out: &Path,
-    reference: Option<&Path>,
+    reference: Option<&Dataset>,
 ) -> anyhow::Result<(Vec<ViewMetrics>, Vec<ReferenceScore>)> {
-    let clean = reference.map(|p| Dataset::load(p, LoadOptions::default())).transpose()?;
     let mut scores = Vec::new();
-    let metrics = score(trainer, data, held_out, glass, Some(out), clean.as_ref().map(|r| (r, &mut scores)))?;
-    if let Some(p) = reference {
-        if scores.is_empty() {
-            bail!("--reference {}: none of its views is a held-out view of {}", p.display(), data.path.display());
-        }
+    let metrics = score(trainer, data, held_out, glass, Some(out), reference.map(|r| (r, &mut scores)))?;
+    if reference.is_some() {
         for r in &scores {
             println!(
                 "{:<14} against the clean reference: PSNR {:6.2} dB (the data set's image: {:.2} dB)",
@@ -276,8 +284,17 @@ fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
 }
 
 fn train(a: TrainArgs) -> anyhow::Result<()> {
+    // Every argument and output is checked before the data is read and training starts.
+    if a.budget_s.is_some_and(|b| !(b > 0.0)) {
+        bail!("invalid value for `--budget-s`: {} (must be a positive number of seconds)", a.budget_s.unwrap_or_default());
+    }
+    if let Some(t) = a.eval_at_s.iter().find(|t| !(t.is_finite() && **t >= 0.0)) {
+        bail!("invalid value for `--eval-at-s`: {t} (times must be finite seconds ≥ 0)");
+    }
+    pipeline::cloud::ply::check_output_folder(&a.out.join("eval"))?;
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (train_views, held_out) = data.split(a.holdout_every);
+    let reference = load_reference(a.reference.as_deref(), &data, &held_out)?;
     let mut trainer = match &a.resume {
         Some(ckpt) => {
             let t = checkpoint::load(ckpt)?;
@@ -300,9 +317,6 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         (None, None) => 2000,
     };
     let budget = a.budget_s.unwrap_or(f64::INFINITY);
-    if !(budget > 0.0) {
-        bail!("--budget-s must be positive");
-    }
     println!(
         "{} views ({} training, {} held out), scene bound {:.3?}..{:.3?} m, model bound {:.3?}..{:.3?} m, step {:.2} mm, {} hash parameters, {} threads",
         data.views.len(),
@@ -316,12 +330,12 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         trainer.model.encoding.params.len(),
         rayon::current_num_threads()
     );
-    let bar =
-        if steps != u64::MAX { indicatif::ProgressBar::new(steps) } else { indicatif::ProgressBar::new(budget.ceil() as u64) };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed}] {msg}")
-            .unwrap_or(indicatif::ProgressStyle::default_bar()),
-    );
+    let template = "{bar:30} {pos}/{len} [{elapsed}] {msg}";
+    let bar = if steps != u64::MAX {
+        Progress::new("nerf train", steps, "steps", template)
+    } else {
+        Progress::new("nerf train", budget.ceil() as u64, "s", template)
+    };
     let ckpt = a.out.join("model.ggnerf");
     let mut train_s = 0.0f64;
     let mut totals = [0.0f64; 6];
@@ -382,7 +396,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
                 psnr: mean(m.iter().map(|x| x.psnr)).unwrap_or(f32::NAN),
                 ssim: mean(m.iter().map(|x| x.ssim)).unwrap_or(f32::NAN),
             };
-            bar.println(format!(
+            bar.println(&format!(
                 "{:.0} s of training (step {}): held-out PSNR {:.2} dB, SSIM {:.3}",
                 p.train_seconds, p.step, p.psnr, p.ssim
             ));
@@ -396,7 +410,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     bar.finish();
     checkpoint::save(&trainer, &ckpt)?;
     let (metrics, reference_scores) =
-        score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out.join("eval"), a.reference.as_deref())?;
+        score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out.join("eval"), reference.as_ref())?;
     for m in &metrics {
         println!(
             "{:<14} PSNR {:6.2} dB  SSIM {:.3}  depth MAE glass {}  opaque {}",
@@ -442,29 +456,30 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         report.mean_psnr.map_or("-".into(), |p| format!("{p:.2} dB"))
     );
     let path = a.out.join("train.json");
-    std::fs::create_dir_all(&a.out)?;
-    let tmp = a.out.join("train.json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&report)?)?;
-    std::fs::rename(&tmp, &path)?;
+    pipeline::cloud::ply::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!("wrote {} and {}", ckpt.display(), path.display());
     Ok(())
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    if a.holdout_every == 0 {
+        bail!(
+            "invalid value for `--holdout-every`: 0 holds out no view, so there is nothing to evaluate (give the k of training, default 8)"
+        );
+    }
+    pipeline::cloud::ply::check_output_folder(&a.out)?;
     let trainer = checkpoint::load(&a.model)?;
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (_, held_out) = data.split(a.holdout_every);
-    let (metrics, reference) = score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out, a.reference.as_deref())?;
+    let clean = load_reference(a.reference.as_deref(), &data, &held_out)?;
+    let (metrics, reference) = score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out, clean.as_ref())?;
     for m in &metrics {
         println!("{:<14} PSNR {:6.2} dB  SSIM {:.3}", m.view, m.psnr, m.ssim);
     }
-    let tmp = a.out.join("eval.json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&metrics)?)?;
-    std::fs::rename(&tmp, a.out.join("eval.json"))?;
+    let write = |name: &str, text: String| pipeline::cloud::ply::write_atomic(&a.out.join(name), text.as_bytes());
+    write("eval.json", serde_json::to_string_pretty(&metrics)?)?;
     if !reference.is_empty() {
-        let tmp = a.out.join("reference.json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&reference)?)?;
-        std::fs::rename(&tmp, a.out.join("reference.json"))?;
+        write("reference.json", serde_json::to_string_pretty(&reference)?)?;
     }
     Ok(())
 }
@@ -472,6 +487,9 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
 fn cloud(a: CloudArgs) -> anyhow::Result<()> {
     if a.sigma.len() > 1 && !a.out.contains("{sigma}") {
         anyhow::bail!("--out `{}`: with {} thresholds it must contain `{{sigma}}`", a.out, a.sigma.len());
+    }
+    for sigma in &a.sigma {
+        pipeline::cloud::ply::check_output_file(Path::new(&a.out.replace("{sigma}", &sigma.to_string())))?;
     }
     let trainer = checkpoint::load(&a.model)?;
     if a.extraction == Extraction::Rays {

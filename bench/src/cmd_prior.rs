@@ -1,8 +1,8 @@
 //! `glassgrasp prior`: train the shape prior from a TOML config, and evaluate a prior on
 //! synthetic partial mugs (in-distribution and held-out), against the partial input and the
 //! mean shape.
+use crate::progress::Progress;
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, synthetic_observation};
 use pipeline::complete::shapes::PriorShape;
 use pipeline::complete::{CompletionConfig, Prior, PriorConfig, complete, mean_shape, train_prior, training_set};
@@ -93,21 +93,16 @@ fn train(config_path: &Path, out: Option<PathBuf>, force: bool) -> anyhow::Resul
     );
     let set = training_set(&config)?;
     let sample_s = t0.elapsed().as_secs_f64();
-    let bar = ProgressBar::new(config.train.epochs as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] epoch {pos}/{len} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = Progress::new(
+        "prior train",
+        config.train.epochs as u64,
+        "epochs",
+        "{elapsed_precise} [{bar:30}] epoch {pos}/{len} {msg}",
     );
     let t1 = Instant::now();
     let prior = train_prior(&config, &set, |p| {
-        bar.set_position(p.epoch as u64);
         bar.set_message(format!("loss {:.5} |z|² {:.4}", p.loss, p.code_norm2));
-        if !bar.is_hidden() {
-            return;
-        }
-        if p.epoch == 1 || p.epoch % 10 == 0 || p.epoch == p.epochs {
-            eprintln!("epoch {}/{}: loss {:.5}, mean |z|² {:.4}", p.epoch, p.epochs, p.loss, p.code_norm2);
-        }
+        bar.set_position(p.epoch as u64);
     })?;
     bar.finish();
     let train_s = t1.elapsed().as_secs_f64();
@@ -214,6 +209,13 @@ fn eval(
     family: &str,
     json: Option<&Path>,
 ) -> anyhow::Result<()> {
+    // Checked before minutes of completions: a table of zero objects looks like a perfect score.
+    if count == 0 {
+        bail!("invalid value for `--count`: 0 (must be at least 1 object per split)");
+    }
+    if let Some(path) = json {
+        pipeline::cloud::ply::check_output_file(path)?;
+    }
     let prior = Prior::load(prior_path)?;
     let removed = view.removed_fraction;
     let cfg = CompletionConfig::default();

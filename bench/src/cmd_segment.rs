@@ -48,6 +48,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => SegmentConfig::default(),
     };
     config.plane.seed = args.seed;
+    pipeline::cloud::ply::check_output_folder(&args.out)?;
     let pose_config = PoseConfig { h_std: args.h_std, ..PoseConfig::default() };
     let t1 = Instant::now();
     let seg = segment_scene(&cloud, &config).with_context(|| format!("segmenting {}", args.cloud.display()))?;

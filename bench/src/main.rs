@@ -21,6 +21,7 @@ mod driver;
 mod figures;
 mod grasp_eval;
 mod metrics;
+mod progress;
 mod report;
 mod results;
 mod truth;

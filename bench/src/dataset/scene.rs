@@ -144,12 +144,22 @@ fn capture_views(
 /// Makes scene `index` of the dataset into `out` and returns its record (also written to
 /// [`record_path`]).
 pub fn generate(cfg: &DatasetConfig, config_hash: &str, out: &Path, index: usize) -> anyhow::Result<SceneRecord> {
+    let staging = out.join(".staging").join(folder(index));
+    remove(&staging)?;
+    let made = make(cfg, config_hash, out, index, &staging);
+    if made.is_err() {
+        // A failed scene (a full disk, a bad draw) leaves no staging files; it is redone from scratch.
+        remove(&staging).ok();
+    }
+    made
+}
+
+/// [`generate`]'s work, in `staging` (an empty folder) and then moved into `out`.
+fn make(cfg: &DatasetConfig, config_hash: &str, out: &Path, index: usize, staging: &Path) -> anyhow::Result<SceneRecord> {
     let seed = scene_seed(cfg.seed, index);
     let name = format!("{}_{}", cfg.name, folder(index));
     let drawn = cfg.randomization.draw_scene(&name, seed)?;
     let resolved = &drawn.resolved;
-    let staging = out.join(".staging").join(folder(index));
-    remove(&staging)?;
     let native = staging.join("native");
     let opts = RenderOptions::from_settings(&resolved.render, seed);
     renderer::render_scene(resolved, &native, &opts, &|_, _, _| {})?;
@@ -225,6 +235,6 @@ pub fn generate(cfg: &DatasetConfig, config_hash: &str, out: &Path, index: usize
         bop_models,
     };
     write_json(&record_path(out, index), &record)?;
-    remove(&staging)?;
+    remove(staging)?;
     Ok(record)
 }
