@@ -204,3 +204,20 @@ fn generate_refuses_a_scene_outside_its_shard() {
     fails(&o, &["--scene 1", "--shard 0/2", "1/2"]);
     assert!(!dir.exists());
 }
+
+/// Was: a scene that failed part-way (here: `native` is a file, so its render cannot be moved
+/// into place) left `.staging/<scene>/` behind (issue 22 item 11).
+#[test]
+fn a_failed_scene_leaves_no_staging_files() {
+    let dir = tmp("generate-staging");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("native"), b"in the way").unwrap();
+    let config = common::config_path("dataset_tiny.toml");
+    let o = run(&["generate", "--config", s(&config), "--out", s(&dir), "--count", "1"]);
+    fails(&o, &["scene 0", "native"]);
+    let left: Vec<PathBuf> =
+        files(&dir).into_iter().filter(|p| p.starts_with(".staging") || p.to_string_lossy().contains(".tmp")).collect();
+    assert_eq!(left, Vec::<PathBuf>::new());
+    assert!(!dir.join(".staging").exists());
+    std::fs::remove_dir_all(dir).ok();
+}
