@@ -169,12 +169,16 @@ fn a_second_run_into_a_folder_in_use_is_refused_and_an_empty_shard_writes_empty_
     let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a locked folder was written");
-    assert!(stderr.contains("in use by another benchmark run") && stderr.contains(&format!("pid {}", std::process::id())), "{stderr}");
+    assert!(
+        stderr.contains("in use by another benchmark run") && stderr.contains(&format!("pid {}", std::process::id())),
+        "{stderr}"
+    );
     assert!(!out.join("scenes").exists(), "refused before any work");
     std::fs::remove_file(out.join("run.lock")).unwrap();
 
     // A Slurm array larger than the scene list: the extra shard succeeds with no scenes.
-    let o = bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).args(["--shard", "3/4"]).output().unwrap();
+    let o =
+        bin().args(["bench", "run", "--config"]).arg(&config).arg("--out").arg(&out).args(["--shard", "3/4"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = read(&out.join("results-shard-3-of-4.json"));
     assert_eq!(r["scenes"], serde_json::json!([]));

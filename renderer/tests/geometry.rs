@@ -73,7 +73,12 @@ fn rays_through_shared_edges_and_vertices_of_a_closed_mesh_never_leak() {
             }
         }
     }
-    assert!(misses.is_empty(), "{} of {rays} rays leaked through the mesh, e.g. {:?}", misses.len(), &misses[..misses.len().min(5)]);
+    assert!(
+        misses.is_empty(),
+        "{} of {rays} rays leaked through the mesh, e.g. {:?}",
+        misses.len(),
+        &misses[..misses.len().min(5)]
+    );
 }
 
 /// Mean radiance (luminance) over the lower third of the cup's pixels, and its standard error from

@@ -281,15 +281,23 @@ fn reserve(cloud: &mut PointCloud, map: &VertexMap, n: usize) {
     }
 }
 
-fn push_vertex(cloud: &mut PointCloud, map: &VertexMap, values: &[f64]) {
-    let v = |i: [usize; 3]| Vec3::new(values[i[0]] as f32, values[i[1]] as f32, values[i[2]] as f32);
-    cloud.points.push(v(map.xyz));
+/// Appends vertex `instance` (`values` in property order); a coordinate, normal or colour that is
+/// not a finite f32 (NaN, infinite, or beyond f32's range) is an error naming the vertex.
+fn push_vertex(path: &Path, instance: usize, cloud: &mut PointCloud, map: &VertexMap, values: &[f64]) -> Result<()> {
+    let v = |i: [usize; 3], scale: f64| {
+        Vec3::new((values[i[0]] / scale) as f32, (values[i[1]] / scale) as f32, (values[i[2]] / scale) as f32)
+    };
+    let finite = |what: &str, p: Vec3| {
+        if p.is_finite() { Ok(p) } else { Err(parse_err(path, format!("vertex {instance}: {what} {p} is not finite"))) }
+    };
+    cloud.points.push(finite("position", v(map.xyz, 1.0))?);
     if let Some(n) = map.normal {
-        cloud.normals.push(v(n));
+        cloud.normals.push(finite("normal", v(n, 1.0))?);
     }
     if let Some((c, scale)) = map.colour {
-        cloud.colors.push(Vec3::new((values[c[0]] / scale) as f32, (values[c[1]] / scale) as f32, (values[c[2]] / scale) as f32));
+        cloud.colors.push(finite("colour", v(c, scale))?);
     }
+    Ok(())
 }
 
 /// Reads a point cloud from a PLY file (see the module documentation for what is taken).
@@ -378,7 +386,7 @@ fn read_ascii(path: &Path, header: &Header, vi: usize, map: &VertexMap, body: &[
                 }
             }
             if ei == vi {
-                push_vertex(cloud, map, &values);
+                push_vertex(path, instance, cloud, map, &values)?;
             }
         }
     }
@@ -473,7 +481,7 @@ fn read_binary(
                 }
             }
             if ei == vi {
-                push_vertex(cloud, map, &values);
+                push_vertex(path, instance, cloud, map, &values)?;
             }
         }
     }
@@ -716,5 +724,25 @@ element face 1\r\nproperty list uchar int vertex_indices\r\nend_header\r\n0.5 1.
         let e = err(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty flaot x\nend_header\n");
         assert!(e.contains("line 4") && e.contains("flaot"), "{e}");
         assert!(err(b"ply\nelement vertex 1\nend_header\n").contains("format"));
+    }
+
+    #[test]
+    fn non_finite_vertices_are_errors_naming_the_vertex() {
+        // Found by bench/tests/fuzz_readers.rs: `nan`, `inf` and 1e39 (beyond f32) used to load.
+        let header = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nend_header\n";
+        for (body, what) in [
+            ("0 0 0 0 0 1\nnan 0 0 0 0 1\n", "position"),
+            ("0 0 0 0 0 1\n0 0 0 inf 0 1\n", "normal"),
+            ("0 0 1e39 0 0 1\n1 1 1 0 0 1\n", "position"),
+        ] {
+            let e = parse_ply(Path::new("nan.ply"), format!("{header}{body}").as_bytes()).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("not finite") && e.contains("nan.ply"), "{body}: {e}");
+        }
+        let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n".to_vec();
+        for v in [0.0f32, f32::NAN, 1.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        let e = parse_ply(Path::new("nan.ply"), &b).unwrap_err().to_string();
+        assert!(e.contains("vertex 0") && e.contains("not finite"), "{e}");
     }
 }
