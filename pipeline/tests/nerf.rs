@@ -399,10 +399,10 @@ fn training_is_deterministic_across_thread_counts_and_resumes_from_a_checkpoint(
     }
     assert_eq!(resumed.model.encoding.params, a.model.encoding.params);
     assert_eq!(resumed.model.density.layers, a.model.density.layers);
-    // A truncated file is an error, not a panic.
+    // A truncated file is an error, not a panic: its checksum no longer matches.
     let bytes = std::fs::read(&ckpt).unwrap();
     std::fs::write(&ckpt, &bytes[..bytes.len() - 10]).unwrap();
     let e = checkpoint::load(&ckpt).unwrap_err().to_string();
-    assert!(e.contains("cut off"), "{e}");
+    assert!(e.contains("checksum mismatch") && e.contains("truncated"), "{e}");
     std::fs::remove_dir_all(dir).ok();
 }
