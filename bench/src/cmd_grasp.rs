@@ -12,8 +12,9 @@
 //!   instance ids. Also writes them as `<out>/cloud.ply` and `<out>/objects/object_<id>.ply`.
 //!
 //! With `--truth <scene spec | scene.json>` (implied by `--sample`) the grasps are re-scored on
-//! the true meshes (`grasp_eval`) and `<out>/grasp_eval.json` is written; segment ids must then be
-//! the scene's instance ids.
+//! the true meshes (`grasp_eval`) and `<out>/grasp_eval.json` is written; the segments of a
+//! `glassgrasp segment` folder are first matched to the objects they cover, as the benchmark's
+//! `match` stage does, into `<out>/match/` (a folder already matched is taken as it is).
 //!
 //! Writes `<out>/grasps.npy` (graspnetAPI's 17-column float64 array), `<out>/grasps.json`, and
 //! prints per-object counts, timings and the paper's Table I statistics.
@@ -145,21 +146,14 @@ fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
     Ok((out, Some((Vec3::from_array(normal), offset))))
 }
 
-/// Refuses a `glassgrasp segment` folder as `--segments` with `--truth`: its segment ids are the
-/// segmentation's own (0, 1, … in discovery order), not the scene's instance ids, so no grasp
-/// could be scored on the object it was meant for. A folder whose segments were renamed to the
-/// instance ids (the benchmark's `match` stage writes one, without `poses`) is accepted.
-fn check_segment_ids(dir: &Path) -> anyhow::Result<()> {
+/// Whether `dir` is the output of `glassgrasp segment` (its segment ids are the segmentation's
+/// own, 0, 1, … in discovery order, and it has `poses`), not a folder whose segments were renamed
+/// to a scene's instance ids (the benchmark's `match` stage).
+fn has_segmentation_ids(dir: &Path) -> anyhow::Result<bool> {
     let path = dir.join("segmentation.json");
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    if json.get("poses").is_some() {
-        bail!(
-            "{} was written by `glassgrasp segment`: its segment ids (0, 1, …) are not the instance ids of the --truth scene, so its grasps cannot be scored against it. Give a folder with the segments renamed to the objects they cover (the benchmark's `methods/<method>/match/`), or leave out --truth",
-            path.display()
-        );
-    }
-    Ok(())
+    Ok(json.get("poses").is_some())
 }
 
 /// Runs the subcommand.
@@ -179,9 +173,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("invalid value for `--ap-top-k`: 0 (must be at least 1; graspnetAPI uses 50)");
     }
     pipeline::cloud::ply::check_output_folder(&args.out)?;
-    if let (Some(dir), Some(_)) = (&args.segments, &args.truth) {
-        check_segment_ids(dir)?;
-    }
     let truth_scene = args.truth.as_deref().map(load_scene).transpose()?;
     let t_read = Instant::now();
     let mut truth_name = args.truth.clone();
@@ -204,7 +195,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let Some(cloud_path) = &args.cloud else { bail!("give --cloud with --segments or --objects, or --sample") };
         let cloud = read_ply(cloud_path)?;
         let objects = if let Some(dir) = &args.segments {
-            let (objects, plane) = read_segments(dir)?;
+            // Scored against a scene, segments take the instance ids of the objects they cover,
+            // matched as the benchmark's `match` stage does (into `<out>/match/`).
+            let dir = match &truth_scene {
+                Some(scene) if has_segmentation_ids(dir)? => {
+                    let matched = args.out.join("match");
+                    let surfaces = crate::driver::reference_surfaces(scene);
+                    crate::driver::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
+                    matched
+                }
+                _ => dir.clone(),
+            };
+            let (objects, plane) = read_segments(&dir)?;
             support = plane;
             objects
         } else if !args.objects.is_empty() {

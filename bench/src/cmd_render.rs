@@ -1,6 +1,5 @@
 //! `glassgrasp render`: path-trace a scene's camera rigs with full ground truth.
 use anyhow::{Context, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use renderer::{RenderOptions, RigSelection};
 use scenes::{ResolvedScene, Rig};
 use std::path::{Path, PathBuf};
@@ -87,10 +86,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     renderer::render::check_memory(&rigs)?;
     let added_to = (!args.force).then(|| existing_render_without(&args.out, &resolved, &rigs)).flatten();
     let total: usize = rigs.iter().map(|r| r.cameras.len()).sum();
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} views  {elapsed} (eta {eta})  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = crate::progress::Progress::new(
+        "render",
+        total as u64,
+        "views",
+        "{bar:40} {pos}/{len} views  {elapsed} (eta {eta})  {msg}",
     );
     let adding = added_to.is_some();
     let scene = added_to.unwrap_or(resolved);
@@ -100,7 +100,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bar.set_position(done as u64);
         })?)
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     let n = summary.views.len().max(1) as f64;
     let rays = summary.rays();
     let threads = rayon::current_num_threads();

@@ -7,6 +7,7 @@
 //!   outcomes.json [--trajectory traj.json]`: executes every grasp, writes the outcomes.
 //! - `twin bench --scene <scene.json> [--mode arm|floating]`: builds reference antipodal grasps
 //!   from the true geometry of every object, runs them and reports trials per second per thread.
+use crate::progress::Progress;
 use anyhow::{Context, bail};
 use glam::{DMat3, DVec3};
 use scenes::{ResolvedScene, SceneObject, Shape};
@@ -17,6 +18,9 @@ use std::time::Instant;
 use twin::collision::Decomposition;
 use twin::sim::{Outcome, TrialResult};
 use twin::{Grasp, Mode, ModelOptions, Twin};
+
+/// The terminal bar of the trials.
+const TRIALS_BAR: &str = "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})";
 
 /// Arguments of `glassgrasp twin`.
 #[derive(clap::Args)]
@@ -213,8 +217,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let twin = Twin::new(&scene, &opts)?;
             twin.check_grasps(&grasps)?;
             let t = Instant::now();
-            let results = pool(a.threads)?
-                .install(|| twin.run_all(&grasps, if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 }))?;
+            let every = if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 };
+            let progress = Progress::new("twin run", grasps.len() as u64, "trials", TRIALS_BAR);
+            let results = pool(a.threads)?.install(|| twin.run_all_with_progress(&grasps, every, &|| progress.inc(1)))?;
+            progress.finish();
             let secs = t.elapsed().as_secs_f64();
             let (trials, trajs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
             if let Some(p) = &a.trajectory {
@@ -255,7 +261,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let twin = Twin::new(&scene, &opts)?;
             let build = t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let results = pool(Some(a.threads))?.install(|| twin.run_all(&grasps, 0))?;
+            let progress = Progress::new("twin bench", grasps.len() as u64, "trials", TRIALS_BAR);
+            let results = pool(Some(a.threads))?.install(|| twin.run_all_with_progress(&grasps, 0, &|| progress.inc(1)))?;
+            progress.finish();
             let secs = t.elapsed().as_secs_f64();
             let trials: Vec<TrialResult> = results.into_iter().map(|(r, _)| r).collect();
             let simulated = trials.iter().filter(|r| r.steps > 0).count();

@@ -407,7 +407,7 @@ fn read_nerf_views(train_json: &Path) -> anyhow::Result<NerfViews> {
 }
 
 /// The true surfaces of the objects without their desk-contact band (scene order, world, m).
-fn reference_surfaces(scene: &ResolvedScene) -> Vec<Vec<Vec3>> {
+pub(crate) fn reference_surfaces(scene: &ResolvedScene) -> Vec<Vec<Vec3>> {
     truth::object_surfaces(scene, scene.seed)
         .into_iter()
         .map(|(points, _)| points.into_iter().filter(|p| p.z > DESK_BAND_M).collect())
@@ -483,7 +483,7 @@ fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::R
 
 /// What the `match` stage writes beside the renamed segmentation.
 #[derive(serde::Serialize, serde::Deserialize)]
-struct MatchFile {
+pub(crate) struct MatchFile {
     /// Per object (scene order): the matched segment, its pose error, whether it was completed.
     objects: Vec<(Option<SegmentMatch>, Option<PoseError>, bool)>,
     /// Segments matched to no object.
@@ -703,7 +703,7 @@ fn key_of_point(p: Vec3) -> [u32; 3] {
 /// the truth's attribution of the cloud points, writes the matched ones into `out` as a
 /// segmentation folder whose ids are the objects' instance ids (completed objects' surfaces in
 /// place of their partial segments), and measures their pose errors.
-fn match_segments(
+pub(crate) fn match_segments(
     scene: &ResolvedScene,
     segmented: &PointCloud,
     surfaces: &[Vec<Vec3>],

@@ -175,9 +175,25 @@ fn grasp_and_complete_refuse_bad_arguments_before_writing() {
     let o = run(&["grasp", "--cloud", s(&cloud), "--segments", s(&seg), "--ap-top-k", "0", "--out", s(&out)]);
     fails(&o, &["--ap-top-k", "0"]);
     assert_eq!(files(&out), Vec::<PathBuf>::new());
-    let o = run(&["grasp", "--cloud", s(&cloud), "--segments", s(&seg), "--truth", "default", "--out", s(&out)]);
-    fails(&o, &["segmentation.json", "instance ids", "match", "leave out --truth"]);
-    assert_eq!(files(&out), Vec::<PathBuf>::new());
+    // Scored against the scene it came from, the segments are matched to its objects first.
+    let scored = dir.join("scored");
+    let o = run(&[
+        "grasp",
+        "--cloud",
+        s(&cloud),
+        "--segments",
+        s(&seg),
+        "--truth",
+        "default",
+        "--seeds-per-object",
+        "2",
+        "--out",
+        s(&scored),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(scored.join("match/segmentation.json").is_file() && scored.join("grasps.npy").is_file());
+    let eval = std::fs::read_to_string(scored.join("grasp_eval.json")).unwrap();
+    assert!(eval.contains("\"ap\""), "{eval}");
     // Without --truth the same folder works.
     let o = run(&["grasp", "--cloud", s(&cloud), "--segments", s(&seg), "--seeds-per-object", "2", "--out", s(&out)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -249,19 +249,38 @@ impl TriMesh {
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so an
-/// interrupted run never leaves a half-written file. Creates the parent folder.
+/// interrupted run never leaves a half-written file; a failed write or rename (a full disk, a
+/// folder in the way) removes the temporary file. Creates the parent folder.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
     }
     let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    std::fs::write(&tmp, bytes).map_err(|e| SceneError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| SceneError::io(path, e))
+    let written = std::fs::write(&tmp, bytes)
+        .map_err(|e| SceneError::io(&tmp, e))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| SceneError::io(path, e)));
+    if written.is_err() {
+        std::fs::remove_file(&tmp).ok();
+    }
+    written
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_failed_atomic_write_leaves_no_temporary_file() {
+        // The target is a folder: the rename fails after the temporary file was written.
+        let dir = std::env::temp_dir().join(format!("gg-atomic-{}", std::process::id()));
+        let target = dir.join("scene.json");
+        std::fs::create_dir_all(target.join("inside")).unwrap();
+        assert!(write_atomic(&target, b"{}").is_err());
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
+        assert_eq!(names, ["scene.json"], "only the folder in the way remains");
+        std::fs::remove_dir_all(dir).ok();
+    }
+
     fn cube() -> TriMesh {
         let mut m = TriMesh::default();
         for i in 0..8 {

@@ -50,6 +50,13 @@ impl Grasp {
         if let Some(c) = row.iter().position(|v| !v.is_finite()) {
             return Err(TwinError::invalid(what(), format!("column {c} is not finite")));
         }
+        let far = pipeline::grasp::gripper::MAX_GRASP_DISTANCE;
+        if let Some(c) = (13..16).find(|&c| row[c].abs() > far) {
+            return Err(TwinError::invalid(
+                what(),
+                format!("translation column {c} = {} m is farther than {far} m from the world origin", row[c]),
+            ));
+        }
         let (width, depth) = (row[1], row[3]);
         if !(0.0..=0.5).contains(&width) {
             return Err(TwinError::invalid(what(), format!("width {width} m outside [0, 0.5]")));
@@ -175,10 +182,9 @@ pub fn parse_npy(bytes: &[u8]) -> std::result::Result<Array2, String> {
         return Err("Fortran-order arrays are not supported (save with C order)".into());
     }
     let shape = field("shape")?;
-    let shape = shape
-        .strip_prefix('(')
-        .and_then(|s| s.find(')').map(|end| &s[..end]))
-        .ok_or_else(|| format!("malformed shape `{}` (expected `(rows, cols)`)", shape.split('}').next().unwrap_or(shape).trim()))?;
+    let shape = shape.strip_prefix('(').and_then(|s| s.find(')').map(|end| &s[..end])).ok_or_else(|| {
+        format!("malformed shape `{}` (expected `(rows, cols)`)", shape.split('}').next().unwrap_or(shape).trim())
+    })?;
     let dims: Vec<usize> = shape
         .split(',')
         .map(str::trim)
@@ -342,13 +348,14 @@ mod tests {
     fn bad_grasp_files_name_the_problem() {
         let dir = std::env::temp_dir().join(format!("twin-badg-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let cases: [(&str, &[u8], &str); 6] = [
+        let cases: [(&str, &[u8], &str); 7] = [
             ("a.npy", b"hello", "bad magic"),
             ("b.json", b"[[1, 2, 3]]", "has 3 columns"),
             ("c.json", b"{\"grasps\": 4}", "grasps"),
             ("d.json", b"[[0, 0.05, 0.02, 0.02, 2, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1]]", "not a rotation"),
             ("e.txt", b"", ".npy or .json"),
             ("f.json", b"[[0, 0.05, 0.02, 0.02, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1.5]]", "object_id"),
+            ("g.json", b"[[0, 0.05, 0.02, 0.02, 1, 0, 0, 0, 1, 0, 0, 0, 1, 1e30, 0, 0, 1]]", "farther than"),
         ];
         for (name, bytes, needle) in cases {
             let p = dir.join(name);

@@ -812,11 +812,28 @@ impl Twin {
     /// in grasp order. With `trajectory_every` > 0, the state every that many steps is returned
     /// too (1 = every step, for an exact replay).
     pub fn run_all(&self, grasps: &[Grasp], trajectory_every: usize) -> Result<Vec<(TrialResult, Option<Trajectory>)>> {
+        self.run_all_with_progress(grasps, trajectory_every, &|| {})
+    }
+
+    /// [`Self::run_all`], calling `done` (from any worker thread) after each trial.
+    pub fn run_all_with_progress(
+        &self,
+        grasps: &[Grasp],
+        trajectory_every: usize,
+        done: &(dyn Fn() + Sync),
+    ) -> Result<Vec<(TrialResult, Option<Trajectory>)>> {
         self.check_grasps(grasps)?;
         grasps
             .par_iter()
             .enumerate()
-            .map_init(|| self.make_data(), |data, (i, gr)| self.run_trial(data, gr, i, trajectory_every))
+            .map_init(
+                || self.make_data(),
+                |data, (i, gr)| {
+                    let r = self.run_trial(data, gr, i, trajectory_every);
+                    done();
+                    r
+                },
+            )
             .collect()
     }
 
