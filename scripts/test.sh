@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # The test command: installs what the tests need (scripts/setup.sh) and runs every test of the
-# workspace, optimised (see [profile.test] in Cargo.toml), the benchmark's smoke run included.
+# workspace, optimised (see [profile.test] in Cargo.toml), the benchmark's smoke run included,
+# after `cargo fmt --check` and `cargo clippy -D warnings`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# Style and lints first (the lints the project disagrees with are allowed in Cargo.toml).
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
 # colmap was just installed: its end-to-end test must run, not skip.
 export GLASSGRASP_REQUIRE_COLMAP=1
 cargo test --workspace --locked "$@"

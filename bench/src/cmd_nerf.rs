@@ -218,26 +218,26 @@ fn score(
             nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
             nerf::eval::write_depth_exr(&dir.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
         }
-        if let Some((refs, scores)) = reference.as_mut() {
-            if let Some(clean) = refs.views.iter().find(|c| c.camera.name == view.camera.name) {
-                if clean.rgba.len() != view.rgba.len() {
-                    bail!(
-                        "reference view `{}` has {} pixels, the data set's {}",
-                        view.camera.name,
-                        clean.rgba.len(),
-                        view.rgba.len()
-                    );
-                }
-                let rgb = |v: &nerf::View| -> Vec<[f32; 3]> {
-                    v.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect()
-                };
-                let (clean, noisy) = (rgb(clean), rgb(view));
-                scores.push(ReferenceScore {
-                    view: view.camera.name.clone(),
-                    psnr: nerf::psnr(&r.rgb, &clean),
-                    noise_psnr: nerf::psnr(&noisy, &clean),
-                });
+        if let Some((refs, scores)) = reference.as_mut()
+            && let Some(clean) = refs.views.iter().find(|c| c.camera.name == view.camera.name)
+        {
+            if clean.rgba.len() != view.rgba.len() {
+                bail!(
+                    "reference view `{}` has {} pixels, the data set's {}",
+                    view.camera.name,
+                    clean.rgba.len(),
+                    view.rgba.len()
+                );
             }
+            let rgb = |v: &nerf::View| -> Vec<[f32; 3]> {
+                v.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect()
+            };
+            let (clean, noisy) = (rgb(clean), rgb(view));
+            scores.push(ReferenceScore {
+                view: view.camera.name.clone(),
+                psnr: nerf::psnr(&r.rgb, &clean),
+                noise_psnr: nerf::psnr(&noisy, &clean),
+            });
         }
         res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.region)?);
     }
@@ -354,7 +354,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             *t += v;
         }
         ema_loss = Some(ema_loss.map_or(s.loss, |e| 0.9 * e + 0.1 * s.loss));
-        if a.log_every > 0 && (done % a.log_every == 0 || done == 1) {
+        if a.log_every > 0 && (done.is_multiple_of(a.log_every) || done == 1) {
             bar.suspend(|| {
                 eprintln!(
                     "step {:>6} {:>7.1} s  loss {:.5} (ema {:.5}, {:.2} dB)  distortion {:.5}  rays {:>5} samples {:>6} occ {:.3}",
@@ -371,7 +371,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             });
         }
         recent = (recent.0 + s.samples, recent.1 + s.seconds);
-        if done % 10 == 0 || done == 1 {
+        if done.is_multiple_of(10) || done == 1 {
             let l = ema_loss.unwrap_or(s.loss);
             bar.set_message(format!(
                 "loss {l:.5} PSNR {:.2} dB {:.0} k samples/s occ {:.3}",
@@ -403,7 +403,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             eval_points.push(p);
             eval_at.remove(0);
         }
-        if a.save_every > 0 && done % a.save_every == 0 {
+        if a.save_every > 0 && done.is_multiple_of(a.save_every) {
             checkpoint::save(&trainer, &ckpt)?;
         }
     }

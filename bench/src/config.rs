@@ -48,6 +48,7 @@ pub struct SceneSet {
 /// `[rigs.panoramic]` and `[render]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[derive(Default)]
 pub struct RenderBudget {
     /// Number of panoramic views (overrides the preset).
     pub views: Option<u32>,
@@ -61,11 +62,6 @@ pub struct RenderBudget {
     /// independent random numbers; their PSNR measures the NeRF, not the renderer's noise);
     /// None: no references.
     pub reference_spp: Option<u32>,
-}
-impl Default for RenderBudget {
-    fn default() -> Self {
-        RenderBudget { views: None, width: None, height: None, spp: None, reference_spp: None }
-    }
 }
 
 /// `[grasp]`: grasp prediction and how many grasps per object are executed.

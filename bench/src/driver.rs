@@ -544,7 +544,7 @@ fn method_stages(
     let config = job.config;
     let owner = method_dir(if m == Method::NerfPrior { Method::Nerf } else { m });
     let seg_name = format!("methods/{owner}/segment");
-    let cp = path_arg(&cloud_path)?;
+    let cp = path_arg(cloud_path)?;
     let seg_key =
         job.command(&seg_name, cloud_key, &args(&["segment", "--cloud", &cp, "--out", "{dir}", "--seed", &job_seed(shared)]))?;
     let seg_dir = job.dir.join(&seg_name);

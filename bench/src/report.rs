@@ -29,7 +29,9 @@ fn num(v: Option<f64>, digits: usize) -> String {
 
 /// The σ sweep per (extraction, σ, glass kind), completeness and accuracy averaged over scenes.
 fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
-    let mut sums: BTreeMap<(crate::config::CloudExtraction, u32, String), (f64, f64, usize, usize)> = BTreeMap::new();
+    // (extraction, σ, kind) → (completeness sum, accuracy sum, completeness count, accuracy count)
+    type Key = (crate::config::CloudExtraction, u32, String);
+    let mut sums: BTreeMap<Key, (f64, f64, usize, usize)> = BTreeMap::new();
     for p in r.scenes.iter().flat_map(|s| &s.sigma_sweep) {
         for (kind, c) in &p.completeness_5mm {
             let e = sums.entry((p.extraction, p.sigma.to_bits(), kind.clone())).or_default();
@@ -53,7 +55,7 @@ fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
     rows.into_iter().map(|(_, r)| r).collect()
 }
 
-fn rows_of<'a>(r: &'a Results, method: Method) -> impl Iterator<Item = &'a KindSummary> {
+fn rows_of(r: &Results, method: Method) -> impl Iterator<Item = &KindSummary> {
     r.summary.rows.iter().filter(move |x| x.method == method)
 }
 

@@ -159,6 +159,9 @@ fn replace_token(b: &mut Vec<u8>, rng: &mut Rng, pick: impl Fn(&[u8]) -> bool, w
     }
 }
 
+/// A reader's read of an input: its bytes and the file holding them (Err: a clean rejection).
+type ReadFn = dyn Fn(&[u8], &Path) -> Result<(), String> + Sync;
+
 /// A reader under test: its name, valid files, whether they are text, how to re-seal a mutant
 /// (recompute its checksum), and the read (Err: a clean rejection) of the bytes or, for readers
 /// that take a path (`file` names the scratch file, e.g. `x.npy`), of the file holding them.
@@ -167,8 +170,8 @@ struct Target {
     file: Option<&'static str>,
     seeds: Vec<Vec<u8>>,
     text: bool,
-    reseal: Option<fn(&mut Vec<u8>)>,
-    read: Box<dyn Fn(&[u8], &Path) -> Result<(), String> + Sync>,
+    reseal: Option<fn(&mut [u8])>,
+    read: Box<ReadFn>,
 }
 
 /// Outcome of fuzzing one target.
@@ -494,7 +497,7 @@ fn nerf_checkpoints() {
 }
 
 /// Recomputes the trailing FNV-1a checksum of a prior or NeRF checkpoint file.
-fn reseal_fnv_tail(b: &mut Vec<u8>) {
+fn reseal_fnv_tail(b: &mut [u8]) {
     if b.len() >= 8 {
         let body = b.len() - 8;
         let sum = pipeline::complete::prior::fnv1a64(&b[..body]);

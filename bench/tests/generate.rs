@@ -21,13 +21,12 @@ fn scratch_path(name: &str) -> PathBuf {
 }
 
 fn generate(config: &str, out: &Path, extra: &[&str]) -> Output {
-    let res = Command::new(env!("CARGO_BIN_EXE_glassgrasp"))
+    Command::new(env!("CARGO_BIN_EXE_glassgrasp"))
         .args(["generate", "--config", config, "--out"])
         .arg(out)
         .args(extra)
         .output()
-        .unwrap();
-    res
+        .unwrap()
 }
 
 fn generate_ok(config: &str, out: &Path, extra: &[&str]) -> String {

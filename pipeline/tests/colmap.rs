@@ -149,9 +149,12 @@ fn points3d_text_is_parsed_into_a_world_cloud() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A COLMAP 3D point: id, position, colour, error, track of (image id, point2D index).
+type Point3d = (u64, [f64; 3], [u8; 3], f64, Vec<(u32, u32)>);
+
 /// Encodes points as COLMAP's `points3D.bin` (little endian; `u64` count, then per point `u64`
 /// id, 3 `f64`, 3 `u8`, `f64` error, `u64` track length, (`u32`, `u32`) pairs).
-fn points3d_bin(points: &[(u64, [f64; 3], [u8; 3], f64, Vec<(u32, u32)>)]) -> Vec<u8> {
+fn points3d_bin(points: &[Point3d]) -> Vec<u8> {
     let mut b = (points.len() as u64).to_le_bytes().to_vec();
     for (id, xyz, rgb, err, track) in points {
         b.extend(id.to_le_bytes());

@@ -258,7 +258,7 @@ fn training_reaches_a_psnr_floor_and_the_grid_keeps_every_surface() {
     for _ in 0..STEPS {
         let st = trainer.step(&data).unwrap();
         samples += st.samples;
-        if st.step % 50 == 0 {
+        if st.step.is_multiple_of(50) {
             eprintln!("step {} rays {} samples {} loss {:.4} psnr {:.2}", st.step, st.rays, st.samples, st.loss, st.psnr);
         }
     }

@@ -131,7 +131,7 @@ pub fn read_exr_channel(path: &Path, name: &str) -> Result<(usize, usize, Vec<f3
         .channel_data
         .list
         .iter()
-        .find(|c| c.name == Text::from(name))
+        .find(|c| c.name.eq(name))
         .ok_or_else(|| encode_err(path, format!("no channel `{name}`")))?;
     Ok((size.width(), size.height(), ch.sample_data.values_as_f32().collect()))
 }

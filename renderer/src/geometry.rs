@@ -96,7 +96,7 @@ impl Geometry {
             for t in 0..mesh.len() {
                 let [a, b, c] = mesh.triangle(t);
                 let cross = (b - a).cross(c - a);
-                if !(cross.length_squared() > 0.0) || !(a.is_finite() && b.is_finite() && c.is_finite()) {
+                if !(cross.length_squared() > 0.0 && a.is_finite() && b.is_finite() && c.is_finite()) {
                     continue;
                 }
                 lo = lo.min(a.min(b).min(c));

@@ -271,6 +271,9 @@ pub fn planned_rigs(scene: &ResolvedScene, opts: &RenderOptions) -> Result<Vec<R
         .collect()
 }
 
+/// One pixel of a tile: index, radiance, depth, opaque depth, normal, instance id.
+type PixelRecord = (usize, Vec3, f32, f32, Vec3, u16);
+
 /// Renders one camera: the path-traced image (`opts.spp` tent-filtered samples per pixel) and the
 /// ground-truth buffers from the pixel-centre rays. `camera_key` keys the camera's random numbers
 /// (use [`camera_key`]). The result does not depend on the number of threads.
@@ -281,7 +284,7 @@ pub fn render_view(scene: &RenderScene, camera: &Camera, camera_key: u64, opts: 
     let rot = Mat3::from_quat(camera.world_from_camera.rotation);
     let eye = camera.centre();
     let tiles: Vec<(u32, u32)> = (0..ty).flat_map(|j| (0..tx).map(move |i| (i, j))).collect();
-    let results: Vec<(Vec<(usize, Vec3, f32, f32, Vec3, u16)>, RayCounts)> = tiles
+    let results: Vec<(Vec<PixelRecord>, RayCounts)> = tiles
         .par_iter()
         .map(|&(i, j)| {
             let mut counts = RayCounts::default();

@@ -19,6 +19,7 @@ impl Sampler {
     }
     /// Next uniform number in [0, 1).
     #[inline]
+    #[allow(clippy::should_implement_trait)] // a sampler never ends: not an Iterator
     pub fn next(&mut self) -> f32 {
         self.dim += 1;
         let h = rng::mix64(self.base ^ self.dim.wrapping_mul(0xd6e8_feb8_6659_fd93));

@@ -732,7 +732,7 @@ impl SceneSpec {
         let mut index = 0usize;
         for spec in &self.objects {
             for _ in 0..spec.count {
-                let object_seed = crate::rng::hash(self.seed, &[index as u64, 0x0b1e_c7]);
+                let object_seed = crate::rng::hash(self.seed, &[index as u64, 0x000b_1ec7]);
                 let shape = match spec.kind.as_str() {
                     "box" => {
                         let mut r = Stream::new(object_seed, "box");

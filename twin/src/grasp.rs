@@ -328,7 +328,7 @@ mod tests {
         assert_eq!(back[1].to_row()[13..16], sample().to_row()[13..16]);
         // A float32 file as numpy writes it.
         let mut header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 17), }".to_string();
-        while (10 + header.len() + 1) % 64 != 0 {
+        while !(10 + header.len() + 1).is_multiple_of(64) {
             header.push(' ');
         }
         header.push('\n');

@@ -505,13 +505,13 @@ impl Twin {
             }
             let direct = vec![ur3e::HOME, q_pre];
             let mut routes = vec![(direct, false)];
-            if hover.w_axis.z > pre.w_axis.z + PATH_STEP {
-                if let Some(mut descent) = k.ik_path(pre, &hover, q_pre) {
-                    descent.reverse();
-                    let mut via = vec![ur3e::HOME];
-                    via.extend(descent);
-                    routes.push((via, true));
-                }
+            if hover.w_axis.z > pre.w_axis.z + PATH_STEP
+                && let Some(mut descent) = k.ik_path(pre, &hover, q_pre)
+            {
+                descent.reverse();
+                let mut via = vec![ur3e::HOME];
+                via.extend(descent);
+                routes.push((via, true));
             }
             for (transit, hover) in routes {
                 match self.path_contact(data, &transit, closure, false) {
@@ -638,10 +638,10 @@ impl Twin {
                 let v = &data.qvel()[d..d + 3];
                 max_speed = max_speed.max((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt());
             }
-            if let Some(t) = traj.as_mut() {
-                if steps % trajectory_every == 0 {
-                    t.frames.push(Frame::of(data, floating));
-                }
+            if let Some(t) = traj.as_mut()
+                && steps.is_multiple_of(trajectory_every)
+            {
+                t.frames.push(Frame::of(data, floating));
             }
         };
         let set_arm = |data: &mut MjData<&MjModel>, q: &[f64; 6]| {

@@ -336,7 +336,7 @@ pub fn read_points3d_text(path: &Path) -> Result<Vec<ColmapPoint>> {
         }
         let err = |m: String| PipelineError::Parse { path: path.into(), message: format!("line {}: {m}", n + 1) };
         let f: Vec<&str> = line.split_whitespace().collect();
-        if f.len() < 8 || (f.len() - 8) % 2 != 0 {
+        if f.len() < 8 || !(f.len() - 8).is_multiple_of(2) {
             return Err(err(format!(
                 "expected POINT3D_ID X Y Z R G B ERROR then (IMAGE_ID, POINT2D_IDX) pairs, got {} fields",
                 f.len()

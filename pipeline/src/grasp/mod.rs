@@ -524,10 +524,10 @@ pub fn executable(scene: &GraspScene, grasp: &Grasp, cfg: &GraspConfig) -> bool 
     let Some(swept) = robotiq::SweptGripper::new(grasp.width, grasp.depth, robotiq::CHECK_CLEARANCE as f32) else {
         return false;
     };
-    if let Some((n, d)) = scene.support {
-        if swept.lowest_height(&grasp.rotation, grasp.translation, n, d) < 0.0 {
-            return false;
-        }
+    if let Some((n, d)) = scene.support
+        && swept.lowest_height(&grasp.rotation, grasp.translation, n, d) < 0.0
+    {
+        return false;
     }
     let r2 = swept.bounding_radius().powi(2);
     let to_grip = grasp.rotation.transpose();

@@ -164,7 +164,7 @@ mod tests {
     fn reads_float32_written_like_numpy() {
         // np.save of np.array([[1.5, -2.0]], dtype=np.float32): header padded to 64 bytes.
         let mut h = "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2), }".to_string();
-        while (10 + h.len() + 1) % 64 != 0 {
+        while !(10 + h.len() + 1).is_multiple_of(64) {
             h.push(' ');
         }
         h.push('\n');

@@ -216,11 +216,8 @@ fn read_depth(path: &Path) -> Result<(u32, u32, Vec<f32>)> {
     let img = exr::prelude::read_first_flat_layer_from_file(path).map_err(|e| parse_err(path, e.to_string()))?;
     let size = img.layer_data.size;
     let chans = &img.layer_data.channel_data.list;
-    let ch = chans
-        .iter()
-        .find(|c| c.name == exr::prelude::Text::from("Z"))
-        .or_else(|| chans.first())
-        .ok_or_else(|| parse_err(path, "no channel".into()))?;
+    let ch =
+        chans.iter().find(|c| c.name.eq("Z")).or_else(|| chans.first()).ok_or_else(|| parse_err(path, "no channel".into()))?;
     let z = ch.sample_data.values_as_f32().map(|v| if v.is_finite() && v > 0.0 { v } else { 0.0 }).collect();
     Ok((size.width() as u32, size.height() as u32, z))
 }

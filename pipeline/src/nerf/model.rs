@@ -556,14 +556,14 @@ mod tests {
         // their centres) reach from −0.975 to 0.825.
         let down = Camera::look_at("down", 40, 40, std::f32::consts::FRAC_PI_2, Vec3::new(0.0, 0.0, 1.0), Vec3::ZERO);
         let region = Aabb { min: Vec3::new(-0.1, -0.1, 0.0), max: Vec3::new(0.1, 0.1, 0.2) };
-        let wide = floor_extended(region, &[down.clone()], 0.98);
+        let wide = floor_extended(region, std::slice::from_ref(&down), 0.98);
         for (got, want) in [(wide.min.x, -0.975), (wide.max.x, 0.825), (wide.min.z, 0.0), (wide.max.z, 0.2)] {
             assert!((got - want).abs() < 1e-4, "{got} vs {want}");
         }
         // The y axis of an OpenCV image points down the image, so which end is −0.975 depends on
         // the camera's roll; the span is the same.
         assert!(((wide.max.y - wide.min.y) - 1.8).abs() < 1e-4, "{wide:?}");
-        assert_eq!(floor_extended(region, &[down.clone()], 0.0), region, "0 turns it off");
+        assert_eq!(floor_extended(region, std::slice::from_ref(&down), 0.0), region, "0 turns it off");
         // A camera looking up sees no floor; a bound wider than the footprint is kept.
         let up = Camera::look_at("up", 40, 40, 1.0, Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0));
         assert_eq!(floor_extended(region, &[up], 0.9), region);

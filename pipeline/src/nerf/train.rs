@@ -200,7 +200,7 @@ impl Trainer {
         let mut stats = StepStats { step, ..Default::default() };
 
         // Occupancy grid.
-        if step == 1 || step % cfg.occupancy.update_interval.max(1) == 0 {
+        if step == 1 || step.is_multiple_of(cfg.occupancy.update_interval.max(1)) {
             let t = Instant::now();
             self.grid.update(&self.model, &cfg.occupancy, step, seed);
             stats.t_grid = t.elapsed().as_secs_f64();
