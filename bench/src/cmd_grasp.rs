@@ -23,7 +23,7 @@ use anyhow::{Context, bail};
 use glam::Vec3;
 use pipeline::PointCloud;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
-use pipeline::grasp::{GraspConfig, GraspScene, io, predict};
+use pipeline::grasp::{GraspConfig, GraspScene, io, predict_with_progress};
 use scenes::ResolvedScene;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -225,7 +225,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scene = scene.with_support(n, d)?;
     }
     let t0 = Instant::now();
-    let prediction = predict(&scene, &config)?;
+    let progress = std::sync::OnceLock::new();
+    let prediction = predict_with_progress(
+        &scene,
+        &config,
+        &|seeds| {
+            progress.get_or_init(|| {
+                crate::progress::Progress::new(
+                    "grasp",
+                    seeds as u64,
+                    "seeds",
+                    "{bar:40} {pos}/{len} seeds  {elapsed} (eta {eta})",
+                )
+            });
+        },
+        &|| {
+            if let Some(p) = progress.get() {
+                p.inc(1);
+            }
+        },
+    )?;
+    if let Some(p) = progress.get() {
+        p.finish();
+    }
     let predict_s = t0.elapsed().as_secs_f64();
     io::write_prediction(&args.out, &prediction)?;
     let candidates: u64 = prediction.objects.iter().map(|o| o.candidates).sum();

@@ -690,6 +690,17 @@ fn select_executable(scene: &GraspScene, cands: Vec<Candidate>, centroid: Vec3, 
 /// does not depend on the number of threads. An object whose cloud is too small, or a scene with
 /// no objects, gets no grasps and a reason; bad parameters are errors.
 pub fn predict(scene: &GraspScene, cfg: &GraspConfig) -> Result<GraspPrediction> {
+    predict_with_progress(scene, cfg, &|_| {}, &|| {})
+}
+
+/// [`predict`], reporting progress: `start` gets the number of seed points to sample around
+/// before the work begins, and `seed_done` is called (from any worker thread) after each.
+pub fn predict_with_progress(
+    scene: &GraspScene,
+    cfg: &GraspConfig,
+    start: &dyn Fn(usize),
+    seed_done: &(dyn Fn() + Sync),
+) -> Result<GraspPrediction> {
     cfg.validate()?;
     if scene.labels.len() != scene.points.len() || scene.normals.len() != scene.points.len() {
         return Err(PipelineError::invalid("grasp scene", "points, labels and normals differ in length"));
@@ -729,6 +740,7 @@ pub fn predict(scene: &GraspScene, cfg: &GraspConfig) -> Result<GraspPrediction>
         }
         reports.push(report);
     }
+    start(jobs.len());
     let results: Vec<(usize, Vec<Candidate>, RejectionCounts, u64)> = jobs
         .par_iter()
         .map(|&(r, id, seed, n_out)| {
@@ -736,6 +748,7 @@ pub fn predict(scene: &GraspScene, cfg: &GraspConfig) -> Result<GraspPrediction>
             let near: Vec<u32> =
                 (0..scene.points.len() as u32).filter(|&i| scene.points[i as usize].distance_squared(t) <= radius2).collect();
             let (gs, rej, n) = seed_grasps(scene, id, seed, n_out, &views, &near, cfg);
+            seed_done();
             (r, gs, rej, n)
         })
         .collect();
