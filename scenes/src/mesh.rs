@@ -252,13 +252,26 @@ impl TriMesh {
 /// interrupted run never leaves a half-written file; a failed write or rename (a full disk, a
 /// folder in the way) removes the temporary file. Creates the parent folder.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, bytes, |p, e| SceneError::io(p, e))
+}
+
+/// [`write_atomic`] with the caller's error type: `io_error` turns an I/O error on a path into
+/// it (every crate's file writes go through this one function). The temporary file is
+/// `<name>.tmp<pid>`, so concurrent processes never share one.
+pub fn write_atomic_with<E>(
+    path: &Path,
+    bytes: &[u8],
+    io_error: impl Fn(&Path, std::io::Error) -> E,
+) -> std::result::Result<(), E> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
+        std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
     }
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    let mut tmp_name = path.file_name().map(|f| f.to_os_string()).unwrap_or_default();
+    tmp_name.push(format!(".tmp{}", std::process::id()));
+    let tmp = path.with_file_name(tmp_name);
     let written = std::fs::write(&tmp, bytes)
-        .map_err(|e| SceneError::io(&tmp, e))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| SceneError::io(path, e)));
+        .map_err(|e| io_error(&tmp, e))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| io_error(path, e)));
     if written.is_err() {
         std::fs::remove_file(&tmp).ok();
     }

@@ -564,19 +564,7 @@ pub fn encode_ply(cloud: &PointCloud, encoding: PlyEncoding) -> Result<Vec<u8>> 
 /// the folder when needed. When the write or the rename fails (a full disk, `path` a folder) the
 /// temporary file is removed and `path` is left as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| PipelineError::io(dir, e))?;
-    }
-    let mut tmp_name = path.file_name().map(|f| f.to_os_string()).unwrap_or_default();
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let written = std::fs::write(&tmp, bytes)
-        .map_err(|e| PipelineError::io(&tmp, e))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| PipelineError::io(path, e)));
-    if written.is_err() {
-        std::fs::remove_file(&tmp).ok();
-    }
-    written
+    scenes::mesh::write_atomic_with(path, bytes, |p, e| PipelineError::io(p, e))
 }
 
 /// Checks, before any expensive work, that output files can be written into the folder `dir`:
