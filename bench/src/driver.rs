@@ -101,9 +101,11 @@ impl<'a> SceneJob<'a> {
         let run = cache::run_stage(&dir, name, &key, self.force, produce)?;
         let how = if run.ran { "done" } else { "cached, when it ran" };
         eprintln!("[{}] {name}: {how} ({:.1} s)", self.label, run.seconds);
-        self.stage_s.insert(name.to_string(), run.seconds);
+        // A stage this run already ran (nerf+prior shares nerf's cloud and segment stages) is not
+        // a reuse of an earlier run's output.
+        let earlier_in_this_run = self.stage_s.insert(name.to_string(), run.seconds).is_some();
         self.peak_memory_mb = self.peak_memory_mb.max(run.peak_memory_mb);
-        if !run.ran {
+        if !run.ran && !earlier_in_this_run {
             self.cached.push(name.to_string());
         }
         Ok(key)
