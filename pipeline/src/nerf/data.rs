@@ -247,15 +247,21 @@ impl Dataset {
                     format!("image is {w}×{h} but the frame says {}×{}", camera.width, camera.height),
                 ));
             }
+            // A file the frame names must exist: a missing one is an error, not a skipped buffer.
+            let named = |field: &str, rel: &str| {
+                let path = dir.join(rel);
+                if path.is_file() {
+                    Ok(path)
+                } else {
+                    Err(field_err(
+                        field,
+                        format!("`{}` not found (render the data set again, or remove the field)", path.display()),
+                    ))
+                }
+            };
             let mut mask = None;
             if let (true, Some(m)) = (options.masks, &frame.mask_path) {
-                let mp = dir.join(m);
-                if !mp.is_file() {
-                    return Err(field_err(
-                        "mask_path",
-                        format!("`{}` not found (render the data set again, or remove the field)", mp.display()),
-                    ));
-                }
+                let mp = named("mask_path", m)?;
                 let (mw, mh, ids) = read_mask(&mp).map_err(|e| field_err("mask_path", e.to_string()))?;
                 if (mw, mh) != (w, h) {
                     return Err(field_err("mask_path", format!("mask is {mw}×{mh} but the image is {w}×{h}")));
@@ -264,13 +270,7 @@ impl Dataset {
             }
             let mut depth = None;
             if let (true, Some(d)) = (options.depth, &frame.depth_file_path) {
-                let dp = dir.join(d);
-                if !dp.is_file() {
-                    return Err(field_err(
-                        "depth_file_path",
-                        format!("`{}` not found (render the data set again, or remove the field)", dp.display()),
-                    ));
-                }
+                let dp = named("depth_file_path", d)?;
                 let (dw, dh, z) = read_depth(&dp).map_err(|e| field_err("depth_file_path", e.to_string()))?;
                 if (dw, dh) != (w, h) {
                     return Err(field_err("depth_file_path", format!("depth is {dw}×{dh} but the image is {w}×{h}")));
