@@ -1,16 +1,17 @@
 //! Ground-truth evaluation of predicted grasps (it reads the true scene, so it lives in `bench`,
 //! never in `pipeline`), and the paper's Table I statistics.
 //!
-//! # Re-scoring a grasp on the true scene (GraspNet-1Billion's evaluation, on meshes)
-//! * collision: the gripper's fingers, palm slab and approach corridor ([`Gripper`] boxes in the
-//!   grasp frame) against every true mesh (desk and objects) with parry3d: a box that intersects a
-//!   mesh's triangles, or whose centre lies inside a closed mesh, collides;
-//! * contacts: each finger closes along the closing axis; rays are cast from its inner face over a
-//!   5 × 3 grid of the pad (along approach × height) towards the other finger, and the first hit of
-//!   all of them (shortest distance) is where that finger touches, with the true triangle normal.
-//!   No hit on a side: the grasp is *empty*; a first hit on another object or the desk: *wrong
-//!   object*;
-//! * force closure of the two true contacts ([`closure::required_friction`]), giving the true μ*.
+//! # Re-scoring a grasp on the true scene (graspnetAPI's `eval_grasp`, on meshes)
+//! * collision: the fingers and the palm of the row's gripper ([`Gripper`]: graspnetAPI's
+//!   `collision_detection` boxes in the grasp frame) against every true mesh (desk and objects)
+//!   with parry3d: a box that intersects a mesh's triangles, or whose centre lies inside a closed
+//!   mesh, collides;
+//! * contacts, as Dex-Net's `close_fingers` that graspnetAPI calls: each finger closes along the
+//!   fingertip line (x = depth, z = 0) from y = ∓width/2 towards the other, and touches the first
+//!   true surface it meets, with that triangle's normal. No hit on a side: the grasp is *empty*;
+//!   a first hit on another object or the desk: *wrong object*;
+//! * force closure of the two true contacts ([`closure::required_friction`], Dex-Net's
+//!   `force_closure`), giving the true μ*.
 //!
 //! # AP (graspnetAPI `eval_scene`)
 //! Grasps sorted by predicted score; precision@k(μ) = (number of the first k that are
@@ -108,21 +109,20 @@ impl TruthGrasp {
     }
 }
 
-/// The gripper's boxes for a grasp: (centre in the gripper frame, half extents), fingers, palm,
-/// approach corridor.
-fn gripper_boxes(g: &Gripper, width: f32, depth: f32) -> [(Vec3, Vec3); 4] {
+/// The row's gripper as boxes (centre in the gripper frame, half extents): the two fingers,
+/// x ∈ (−depth_base, depth), and the palm behind them (graspnetAPI's `left_mask`, `right_mask`,
+/// `bottom_mask`).
+fn gripper_boxes(g: &Gripper, width: f32, depth: f32) -> [(Vec3, Vec3); 3] {
     let half_h = 0.5 * g.height;
-    let pad = Vec3::new(0.5 * g.finger_length, 0.5 * g.finger_thickness, half_h);
-    let x_pad = depth - 0.5 * g.finger_length;
-    let y_f = 0.5 * width + 0.5 * g.finger_thickness;
-    let span = 0.5 * width + g.finger_thickness;
-    let x_palm = depth - g.finger_length - 0.5 * g.palm_thickness;
-    let x_app = depth - g.finger_length - g.palm_thickness - 0.5 * g.approach_clearance;
+    let finger = Vec3::new(0.5 * (depth + g.depth_base), 0.5 * g.finger_width, half_h);
+    let x_finger = 0.5 * (depth - g.depth_base);
+    let y_f = 0.5 * width + 0.5 * g.finger_width;
+    let span = 0.5 * width + g.finger_width;
+    let x_palm = -g.depth_base - 0.5 * g.finger_width;
     [
-        (Vec3::new(x_pad, -y_f, 0.0), pad),
-        (Vec3::new(x_pad, y_f, 0.0), pad),
-        (Vec3::new(x_palm, 0.0, 0.0), Vec3::new(0.5 * g.palm_thickness, span, half_h)),
-        (Vec3::new(x_app, 0.0, 0.0), Vec3::new(0.5 * g.approach_clearance, span, half_h)),
+        (Vec3::new(x_finger, -y_f, 0.0), finger),
+        (Vec3::new(x_finger, y_f, 0.0), finger),
+        (Vec3::new(x_palm, 0.0, 0.0), Vec3::new(0.5 * g.finger_width, span, half_h)),
     ]
 }
 
@@ -146,25 +146,17 @@ pub fn evaluate_grasp(truth: &TruthScene, grasp: &Grasp, gripper: &Gripper) -> a
             }
         }
     }
-    // Close each finger: first hit over a grid of rays from its inner face.
+    // Close each finger along the fingertip line: its first hit.
     let half_w = 0.5 * grasp.width;
     let mut found = [None, None];
     for (side, sign) in [(0usize, -1.0f32), (1, 1.0)] {
-        let dir = -sign * r.y_axis;
+        let ray = Ray::new(grasp.to_world(Vec3::new(grasp.depth, sign * half_w, 0.0)), -sign * r.y_axis);
         let mut best: Option<(f32, u32, Vec3, Vec3)> = None;
-        for i in 0..5 {
-            let x = grasp.depth - gripper.finger_length * (0.1 + 0.2 * i as f32);
-            for k in 0..3 {
-                let z = gripper.height * 0.5 * (k as f32 - 1.0) * 0.8;
-                let origin = grasp.to_world(Vec3::new(x, sign * half_w, z));
-                let ray = Ray::new(origin, dir);
-                for m in &truth.meshes {
-                    if let Some(h) = m.mesh.cast_local_ray_and_get_normal(&ray, grasp.width, false)
-                        && best.is_none_or(|b| h.time_of_impact < b.0)
-                    {
-                        best = Some((h.time_of_impact, m.id, ray.point_at(h.time_of_impact), h.normal));
-                    }
-                }
+        for m in &truth.meshes {
+            if let Some(h) = m.mesh.cast_local_ray_and_get_normal(&ray, grasp.width, false)
+                && best.is_none_or(|b| h.time_of_impact < b.0)
+            {
+                best = Some((h.time_of_impact, m.id, ray.point_at(h.time_of_impact), h.normal));
             }
         }
         found[side] = best;
@@ -347,8 +339,8 @@ mod tests {
         Grasp {
             score: 1.0,
             width: 2.0 * R + 0.01,
-            height: 0.022,
-            depth: 0.04,
+            height: 0.02,
+            depth: R,
             rotation: rotation_from_approach(Vec3::X, 0.0),
             translation: Vec3::new(-R, 0.0, z),
             object_id: 1,
@@ -390,10 +382,10 @@ mod tests {
     fn true_mesh_rescoring_finds_contacts_collisions_and_empty_grasps() {
         let (c, d) = (cup(), desk());
         let truth = TruthScene::from_meshes(&[(0, "desk", &d), (1, "cup", &c)]).unwrap();
-        let g = Gripper::robotiq_2f85();
+        let g = Gripper::graspnet();
         let good = evaluate_grasp(&truth, &side_grasp(0.05), &g).unwrap();
         assert_eq!(good.outcome, TruthOutcome::Contacts);
-        // The cylinder's normals are radial; the pads' rays hit within a few mm of the equator.
+        // The cylinder's normals are radial, and the fingertip line is a diameter.
         assert!(good.mu_required.unwrap() < 0.1, "μ* = {:?}", good.mu_required);
         assert!(good.succeeds_at(0.2) && good.mu_min(&AP_MU) == Some(0.2));
         assert_eq!(evaluate_grasp(&truth, &side_grasp(0.004), &g).unwrap().outcome, TruthOutcome::Collision);
@@ -404,6 +396,137 @@ mod tests {
         let plate = scenes::scene::box_mesh(Vec3::new(0.0, -0.0362, 0.05), Vec3::new(0.005, 0.0012, 0.02));
         let truth2 = TruthScene::from_meshes(&[(0, "desk", &d), (1, "cup", &c), (2, "plate", &plate)]).unwrap();
         assert_eq!(evaluate_grasp(&truth2, &side_grasp(0.05), &g).unwrap().outcome, TruthOutcome::WrongObject);
+    }
+
+    /// graspnetAPI's label, re-implemented on an exact signed distance function (graspnetAPI
+    /// `eval_utils.get_grasp_score` over Dex-Net's `ParallelJawPtGrasp3D.close_fingers` and
+    /// `PointGraspMetrics3D.force_closure`): the Dex-Net grasp's centre is t + depth·approach;
+    /// each finger marches from its end of the opening along the closing axis to the first sign
+    /// change of the SDF, and the contact normal is the SDF's gradient there; force closure at
+    /// μ holds when the line between the contacts lies within atan μ of both normals (|cos|).
+    /// Returns graspnetAPI's quality: the smallest μ of its list [1.2, 1.0, …, 0.2] down to which
+    /// the grasp stays in force closure, or −1 when it is not at 1.2.
+    fn graspnet_quality(sdf: &dyn Fn(Vec3) -> f32, g: &Grasp) -> f32 {
+        let centre = g.translation + g.rotation.x_axis * g.depth;
+        let axis = g.rotation.y_axis;
+        let step = 1e-5;
+        let contact = |from: Vec3, dir: Vec3| {
+            (1..=(g.width / step) as usize).map(|k| from + dir * (k as f32 * step)).find(|&p| sdf(p) <= 0.0).map(|p| {
+                let h = 1e-4;
+                let d = |e: Vec3| sdf(p + e * h) - sdf(p - e * h);
+                (p, Vec3::new(d(Vec3::X), d(Vec3::Y), d(Vec3::Z)).normalize())
+            })
+        };
+        let (Some((p1, n1)), Some((p2, n2))) =
+            (contact(centre - axis * 0.5 * g.width, axis), contact(centre + axis * 0.5 * g.width, -axis))
+        else {
+            return -1.0;
+        };
+        let force_closure = |mu: f32| {
+            [(n1, p1, p2), (n2, p2, p1)].iter().all(|&(n, p, other)| {
+                let diff = other - p;
+                (n.dot(diff).abs() / diff.length()).min(1.0).acos() <= mu.atan()
+            })
+        };
+        let list = [1.2f32, 1.0, 0.8, 0.6, 0.4, 0.2];
+        let mut before = false;
+        for (i, &mu) in list.iter().enumerate() {
+            let now = force_closure(mu);
+            if before && !now {
+                return list[i - 1];
+            }
+            if now && i == list.len() - 1 {
+                return mu;
+            }
+            if !now && i == 0 {
+                return -1.0;
+            }
+            before = now;
+        }
+        unreachable!("the loop returns at its last μ")
+    }
+
+    /// Issue 17: on analytic cases our labels are graspnetAPI's at every μ of its list up to the
+    /// grid's 1.0 — the predictor's (on a dense cloud of the surface) and the true-mesh
+    /// re-scoring's alike: a cylinder grasped across its axis at depths from 8 mm (the fingertip
+    /// line a chord near the surface, μ* = 1.11) through the axis (μ* = 0) to 14 mm past it, a
+    /// box face pair held square and tilted by 25°, and a cup's rim pinched radially and 25° off.
+    #[test]
+    fn labels_agree_with_graspnetapi_on_analytic_cases() {
+        use scenes::lathe::{Azimuth, revolve};
+        let (r, h) = (0.031f32, 0.1f32);
+        let can = revolve(
+            &[glam::Vec2::new(0.0, 0.0), glam::Vec2::new(r, 0.0), glam::Vec2::new(r, h), glam::Vec2::new(0.0, h)],
+            Azimuth::Smooth(256),
+        );
+        let can_sdf = move |p: Vec3| {
+            let (dr, dz) = (p.truncate().length() - r, (p.z - 0.5 * h).abs() - 0.5 * h);
+            glam::Vec2::new(dr.max(0.0), dz.max(0.0)).length() + dr.max(dz).min(0.0)
+        };
+        let half = Vec3::new(0.03, 0.025, 0.05);
+        let block = scenes::scene::box_mesh(Vec3::new(0.0, 0.0, half.z), half);
+        let block_sdf = move |p: Vec3| {
+            let q = (p - Vec3::new(0.0, 0.0, half.z)).abs() - half;
+            q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
+        };
+        let (rc, wall) = (0.04f32, 0.003f32);
+        let cup =
+            Glassware::CylindricalCup(CylindricalCup { radius_bottom: rc, radius_top: rc, height: h, wall, base: 0.008 }).mesh();
+        // The cup's wall near the rim (the only part the rim grasps reach).
+        let wall_sdf = move |p: Vec3| {
+            let rho = p.truncate().length();
+            let radial = (rho - (rc - 0.5 * wall)).abs() - 0.5 * wall;
+            let dz = p.z - h;
+            glam::Vec2::new(radial.max(0.0), dz.max(0.0)).length() + radial.max(dz).min(0.0)
+        };
+        type Case<'a> = (&'a str, &'a scenes::TriMesh, &'a dyn Fn(Vec3) -> f32, Vec3, Mat3, f32);
+        let side = rotation_from_approach(Vec3::X, 0.0);
+        let tilted = rotation_from_approach(Vec3::X, 25f32.to_radians());
+        let rim = rotation_from_approach(Vec3::NEG_Z, std::f32::consts::FRAC_PI_2);
+        let rim_off = rotation_from_approach(Vec3::NEG_Z, std::f32::consts::FRAC_PI_2 - 25f32.to_radians());
+        let rim_point = Vec3::new(rc - 0.5 * wall, 0.0, h);
+        let mut cases: Vec<Case> = [0.008f32, 0.013, 0.017, 0.031, 0.045]
+            .iter()
+            .map(|&d| ("cylinder", &can, &can_sdf as &dyn Fn(Vec3) -> f32, Vec3::new(-r, 0.0, 0.05), side, d))
+            .collect();
+        cases.push(("box", &block, &block_sdf, Vec3::new(-half.x, 0.0, 0.05), side, 0.02));
+        cases.push(("box tilted", &block, &block_sdf, Vec3::new(-half.x, 0.0, 0.05), tilted, 0.02));
+        cases.push(("rim", &cup, &wall_sdf, rim_point, rim, 0.02));
+        cases.push(("rim 25° off", &cup, &wall_sdf, rim_point, rim_off, 0.02));
+        let cfg = GraspConfig::default();
+        let mut seen = std::collections::BTreeSet::new();
+        for (name, mesh, sdf, t, rotation, depth) in cases {
+            let (points, normals): (Vec<Vec3>, Vec<Vec3>) = mesh.sample_surface(40_000, 3).into_iter().unzip();
+            let cloud = PointCloud { points, normals, colors: Vec::new() };
+            let scene = GraspScene::new(&[(1, &cloud)], &PointCloud::default()).unwrap();
+            let truth = TruthScene::from_meshes(&[(1, name, mesh)]).unwrap();
+            let predicted = evaluate_candidate(&scene, 1, t, rotation, depth, &cfg);
+            // graspnetAPI judges the row the predictor writes (re-centred on what it holds); a
+            // rejected candidate is judged as it was proposed, 5 mm wider than the surface.
+            let row = predicted.unwrap_or_else(|_| {
+                let mut g = side_grasp(0.05);
+                (g.translation, g.rotation, g.depth, g.width) = (t, rotation, depth, 2.0 * r + 0.01);
+                g
+            });
+            let quality = graspnet_quality(sdf, &row);
+            let on_mesh = evaluate_grasp(&truth, &row, &cfg.gripper).unwrap();
+            seen.insert((quality * 10.0).round() as i32);
+            for mu in [0.2f32, 0.4, 0.6, 0.8, 1.0] {
+                let theirs = quality > 0.0 && quality <= mu + 1e-6;
+                let ours = predicted.as_ref().is_ok_and(|g| g.mu_min <= mu + 1e-6);
+                assert_eq!(ours, theirs, "{name} at depth {depth}: predictor {predicted:?} vs graspnetAPI {quality} at μ {mu}");
+                assert_eq!(
+                    on_mesh.succeeds_at(mu),
+                    theirs,
+                    "{name} at depth {depth}: true mesh {on_mesh:?} vs graspnetAPI {quality} at μ {mu}"
+                );
+            }
+        }
+        // The cases span graspnetAPI's labels: 0.2, 0.6, 0.8 and beyond 1.0.
+        assert!(
+            seen.contains(&2) && seen.contains(&6) && seen.contains(&8) && (seen.contains(&12) || seen.contains(&-10)),
+            "{seen:?}"
+        );
     }
 
     /// The paper's failure mode: with half the cup missing from the cloud, the predictor keeps

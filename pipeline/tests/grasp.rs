@@ -59,8 +59,9 @@ fn cup_gets_antipodal_grasps_across_the_diameter() {
         let cone = g.mu_min.atan() + 0.1f32.to_radians();
         for n in g.contact_normals {
             assert!(n.dot(line).abs() >= cone.cos(), "normal {n} vs line {line}, μ_min {}", g.mu_min);
-            // The contact line itself tilts off the closing axis within the 22 mm pad height
-            // (up to atan(11 mm / 30 mm) ≈ 20° at this width), so the normal stays within 32°.
+            // The contact line itself tilts off the closing axis within the 4 mm contact radius
+            // of the fingertip line (up to atan(4 mm / 30 mm) ≈ 8° at this width), so the normal
+            // stays within 32°.
             assert!(n.dot(g.closing()).abs() >= 32f32.to_radians().cos(), "normal {n} vs closing {}", g.closing());
         }
         assert!(g.width <= 0.085 + 1e-6);
@@ -90,9 +91,9 @@ fn cup_gets_antipodal_grasps_across_the_diameter() {
 }
 
 /// A horizontal grasp from −x through the cup's axis at height `z`: closing along y, fingertips
-/// 10 mm past the axis.
+/// on the axis, so that graspnetAPI's fingertip line is a diameter.
 fn side_grasp(scene: &GraspScene, z: f32, cfg: &GraspConfig) -> Result<grasp::Grasp, Rejection> {
-    evaluate_candidate(scene, 1, Vec3::new(-R, 0.0, z), rotation_from_approach(Vec3::X, 0.0), 0.04, cfg)
+    evaluate_candidate(scene, 1, Vec3::new(-R, 0.0, z), rotation_from_approach(Vec3::X, 0.0), R, cfg)
 }
 
 #[test]
@@ -105,7 +106,7 @@ fn collisions_with_desk_and_neighbours_and_empty_grasps_are_rejected() {
     assert!((ok.width - (2.0 * R + 0.01)).abs() < 0.003, "width {}", ok.width);
     assert!(ok.score >= 0.9);
     assert!(ok.translation.y.abs() < 0.003 && ok.translation.x == -R, "centred on the axis along y only: {}", ok.translation);
-    // Pads reach 11 mm below the grasp point: at z = 4 mm the fingers pass through the desk.
+    // The fingers reach 10 mm below the grasp point: at z = 4 mm they pass through the desk.
     assert_eq!(side_grasp(&scene, 0.004, &cfg), Err(Rejection::Collision));
     // A box standing where the right finger goes (y ∈ [39, 60] mm) is hit.
     let obstacle = scenes::scene::box_mesh(Vec3::new(0.0, 0.05, 0.05), Vec3::new(0.02, 0.011, 0.05));
@@ -198,9 +199,9 @@ fn the_executed_gripper_must_pass_its_whole_approach() {
     let cfg = fast_config();
     let cup = sampled(&cup_mesh(), 3000, 3);
     let table = desk(0.15, R);
-    // A 2 cm cube 17 cm behind the grasp point, on the approach line at z = 5 cm: clear of the
-    // fingers and the palm at the grasp pose, but in the path of the 2F-85's Ø 75 mm base on
-    // its 10 cm approach.
+    // A 2 cm cube 16–18 cm behind the grasp point, on the approach line at z = 4 cm: clear of
+    // the row's fingers and palm (which end 3 cm behind it), but in the path of the 2F-85's
+    // Ø 75 mm base on its 10 cm approach.
     let cube = sampled(&scenes::scene::box_mesh(Vec3::new(-0.2, 0.0, 0.04), Vec3::splat(0.01)), 600, 5);
     let scene = GraspScene::new(&[(1, &cup), (2, &cube)], &table).unwrap();
     assert_eq!(side_grasp(&scene, 0.05, &cfg), Err(Rejection::ApproachCollision));

@@ -1,15 +1,25 @@
-//! The parallel-jaw gripper model (Robotiq 2F-85 dimensions) and the grasp record in graspnetAPI's
-//! conventions.
+//! The grasp record in graspnetAPI's conventions and the gripper a grasp row means to
+//! graspnetAPI's evaluator (the label gripper); the Robotiq 2F-85 the twin executes is
+//! [`super::robotiq`], mapped onto the row there.
 //!
 //! # Gripper frame (graspnetAPI)
 //! A grasp is a rigid transform gripper→world: `rotation` has the gripper's axes as columns
 //! (x = approach, pointing from the palm towards the object; y = closing axis, from the left
-//! finger to the right one; z = x × y, the "height" axis across the finger pads) and
-//! `translation` is the grasp point in the world frame (m). In the gripper frame the fingertips lie
-//! at x = `depth`, the finger pads span x ∈ [depth − finger_length, depth], the fingers' inner faces
-//! are at y = ±width/2 and the pads span |z| ≤ height/2. This is the layout of graspnetAPI's
-//! `ModelFreeCollisionDetector` and `plot_gripper_pro_max`; `depth` is therefore how far the
-//! fingertips reach past the grasp point along the approach (1–4 cm in GraspNet).
+//! finger to the right one; z = x × y, the "height" axis across the fingers) and `translation`
+//! is the grasp point t in the world frame (m).
+//!
+//! # What a row means (graspnetAPI `eval_utils.collision_detection` and its Dex-Net grasp)
+//!
+//! | part | extent in the gripper frame | graspnetAPI |
+//! |---|---|---|
+//! | fingers | x ∈ (−[`Gripper::depth_base`], depth), width/2 < \|y\| < width/2 + [`Gripper::finger_width`], \|z\| < height/2 | `left_mask`, `right_mask` |
+//! | palm | x ∈ (−depth_base − finger_width, −depth_base], \|y\| < width/2 + finger_width | `bottom_mask` |
+//! | between the fingers | x ∈ (−depth_base, depth), \|y\| ≤ width/2 | `inner_mask` (< 10 points: empty) |
+//! | contact line | the fingertip line x = depth, z = 0: each finger closes from y = ∓width/2 towards the other and touches the first surface it meets there | Dex-Net `close_fingers` from the centre t + depth·x |
+//!
+//! So `depth` is how far the fingertips reach past the grasp point (1–4 cm in GraspNet), the palm
+//! sits 2 cm behind t whatever the depth, the finger length is depth + 2 cm, and height is 0.02.
+//! The force-closure label of the two contacts is [`super::closure`]'s.
 //!
 //! # The 17-column row
 //! `[score, width, height, depth, R00, R01, R02, R10, R11, R12, R20, R21, R22, tx, ty, tz, object_id]`
@@ -24,60 +34,46 @@ pub const GRASP_ARRAY_LEN: usize = 17;
 /// world origin than this lies in no scene (a desk is a metre across).
 pub const MAX_GRASP_DISTANCE: f64 = 1e3;
 
-/// Dimensions of a parallel-jaw gripper, m. Defaults are the Robotiq 2F-85's:
+/// The gripper a grasp row means to graspnetAPI's evaluator (see the module docs), m. Defaults
+/// are graspnetAPI's, with the 2F-85's stroke as the widest row:
 ///
 /// | field | default | source |
 /// |---|---|---|
 /// | `max_width` | 0.085 | 2F-85 stroke, 85 mm (Robotiq 2F-85/2F-140 instruction manual, specifications) |
-/// | `finger_length` | 0.06 | fingertip to palm, graspnetAPI's `ModelFreeCollisionDetector.finger_length`; the 2F-85's pads alone are 37.5 mm (two 18.75 mm boxes, Menagerie `pad_box1/2`), its linkages reach further back to the base |
-/// | `finger_thickness` | 0.008 | pad thickness along the closing axis (Menagerie pad box half size y 0.004) |
-/// | `height` | 0.022 | pad width across the fingers, graspnetAPI's "height" (Menagerie pad box half size x 0.011) |
-/// | `palm_thickness` | 0.01 | the palm slab behind the fingers (graspnetAPI's bottom box, `finger_width` = 0.01) |
-/// | `approach_clearance` | 0.05 | free space needed behind the palm to approach (graspnetAPI `approach_dist` = 0.05) |
+/// | `height` | 0.02 | graspnetAPI `collision_detection`: `height = 0.02` |
+/// | `finger_width` | 0.01 | graspnetAPI: `finger_width = 0.01`, the fingers' and the palm's thickness |
+/// | `depth_base` | 0.02 | graspnetAPI: `depth_base = 0.02`, the palm's front face behind the grasp point |
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gripper {
-    /// Maximum opening between the fingers' inner faces, m.
+    /// Widest opening a row may have (between the fingers' inner faces), m.
     pub max_width: f32,
-    /// Length of the fingers along the approach axis, fingertip to palm, m.
-    pub finger_length: f32,
-    /// Thickness of a finger along the closing axis, m.
-    pub finger_thickness: f32,
-    /// Extent of the pads along the gripper's z axis (graspnetAPI "height"), m.
+    /// Extent of the fingers and palm along the gripper's z axis (graspnetAPI "height"), m.
     pub height: f32,
-    /// Thickness of the palm slab behind the pads along the approach, m.
-    pub palm_thickness: f32,
-    /// Length of the approach corridor behind the palm that must be free, m.
-    pub approach_clearance: f32,
+    /// Thickness of a finger along the closing axis, and of the palm along the approach, m.
+    pub finger_width: f32,
+    /// Distance of the palm's front face behind the grasp point along the approach, m.
+    pub depth_base: f32,
 }
 
 impl Default for Gripper {
     fn default() -> Self {
-        Gripper::robotiq_2f85()
+        Gripper::graspnet()
     }
 }
 
 impl Gripper {
-    /// The Robotiq 2F-85 (see the table on [`Gripper`]).
-    pub const fn robotiq_2f85() -> Self {
-        Gripper {
-            max_width: 0.085,
-            finger_length: 0.06,
-            finger_thickness: 0.008,
-            height: 0.022,
-            palm_thickness: 0.01,
-            approach_clearance: 0.05,
-        }
+    /// graspnetAPI's evaluator gripper with the 2F-85's stroke (see the table on [`Gripper`]).
+    pub const fn graspnet() -> Self {
+        Gripper { max_width: 0.085, height: 0.02, finger_width: 0.01, depth_base: 0.02 }
     }
     /// Checks that every dimension is finite and positive.
     pub fn validate(&self) -> crate::Result<()> {
         for (name, v) in [
             ("gripper.max_width", self.max_width),
-            ("gripper.finger_length", self.finger_length),
-            ("gripper.finger_thickness", self.finger_thickness),
             ("gripper.height", self.height),
-            ("gripper.palm_thickness", self.palm_thickness),
-            ("gripper.approach_clearance", self.approach_clearance),
+            ("gripper.finger_width", self.finger_width),
+            ("gripper.depth_base", self.depth_base),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(crate::PipelineError::invalid(name, format!("{v} m must be finite and positive")));
@@ -86,40 +82,33 @@ impl Gripper {
         Ok(())
     }
     /// Which part of the gripper (opened to `width`, reaching `depth`) a point given in the
-    /// gripper frame lies in, if any.
+    /// gripper frame lies in, if any (graspnetAPI's masks).
     pub fn region(&self, p: Vec3, width: f32, depth: f32) -> Option<GripperRegion> {
         if p.z.abs() >= 0.5 * self.height {
             return None;
         }
         let half = 0.5 * width;
-        let outer = half + self.finger_thickness;
-        let pad_start = depth - self.finger_length;
-        let palm_start = pad_start - self.palm_thickness;
-        let corridor_start = palm_start - self.approach_clearance;
-        if p.x > depth || p.x < corridor_start || p.y.abs() > outer {
+        let outer = half + self.finger_width;
+        if p.x >= depth || p.x <= -self.depth_base - self.finger_width || p.y.abs() >= outer {
             return None;
         }
-        Some(if p.x >= pad_start {
-            if p.y.abs() < half { GripperRegion::Closing } else { GripperRegion::Finger }
-        } else if p.x >= palm_start {
-            GripperRegion::Palm
+        Some(if p.x > -self.depth_base {
+            if p.y.abs() <= half { GripperRegion::Closing } else { GripperRegion::Finger }
         } else {
-            GripperRegion::Approach
+            GripperRegion::Palm
         })
     }
 }
 
-/// The parts of the gripper volume, in the gripper frame (see the module docs).
+/// The parts of the label gripper's volume, in the gripper frame (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GripperRegion {
-    /// Between the finger pads: x ∈ [depth − finger_length, depth], |y| < width/2.
+    /// Between the fingers: x ∈ (−depth_base, depth), |y| ≤ width/2.
     Closing,
-    /// Inside a finger: the pad x range, width/2 ≤ |y| ≤ width/2 + finger_thickness.
+    /// Inside a finger: the same x range, width/2 < |y| < width/2 + finger_width.
     Finger,
-    /// The palm slab behind the pads.
+    /// The palm slab behind the fingers.
     Palm,
-    /// The approach corridor behind the palm.
-    Approach,
 }
 
 /// One grasp in graspnetAPI's conventions (see the module docs), plus what the scorer found.
@@ -320,15 +309,17 @@ mod tests {
 
     #[test]
     fn regions_follow_the_graspnet_layout() {
-        let g = Gripper::robotiq_2f85();
+        let g = Gripper::graspnet();
         let (w, d) = (0.06, 0.02);
         assert_eq!(g.region(Vec3::new(0.0, 0.0, 0.0), w, d), Some(GripperRegion::Closing));
         assert_eq!(g.region(Vec3::new(0.0, 0.032, 0.0), w, d), Some(GripperRegion::Finger));
-        assert_eq!(g.region(Vec3::new(0.0, 0.032, 0.012), w, d), None);
-        assert_eq!(g.region(Vec3::new(d - 0.06 - 0.005, 0.0, 0.0), w, d), Some(GripperRegion::Palm));
-        assert_eq!(g.region(Vec3::new(d - 0.06 - 0.03, 0.0, 0.0), w, d), Some(GripperRegion::Approach));
-        assert_eq!(g.region(Vec3::new(d - 0.06 - 0.065, 0.0, 0.0), w, d), None);
+        assert_eq!(g.region(Vec3::new(0.0, 0.032, 0.011), w, d), None);
+        // The fingers start 2 cm behind the grasp point whatever the depth, the palm behind them.
+        assert_eq!(g.region(Vec3::new(-0.019, 0.0, 0.0), w, d), Some(GripperRegion::Closing));
+        assert_eq!(g.region(Vec3::new(-0.019, -0.035, 0.0), 0.06, 0.04), Some(GripperRegion::Finger));
+        assert_eq!(g.region(Vec3::new(-0.025, 0.0, 0.0), w, d), Some(GripperRegion::Palm));
+        assert_eq!(g.region(Vec3::new(-0.031, 0.0, 0.0), w, d), None);
         assert_eq!(g.region(Vec3::new(d + 0.001, 0.0, 0.0), w, d), None);
-        assert_eq!(g.region(Vec3::new(0.0, 0.039, 0.0), w, d), None);
+        assert_eq!(g.region(Vec3::new(0.0, 0.041, 0.0), w, d), None);
     }
 }

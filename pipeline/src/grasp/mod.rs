@@ -5,44 +5,61 @@
 //! # Candidates
 //! For each object: [`GraspConfig::seeds_per_object`] seed points by farthest point sampling on its
 //! cloud; for each seed the approach directions of [`GraspConfig::views`] Fibonacci views that point
-//! against the seed's outward normal within [`GraspConfig::max_view_angle`] (GraspNet: 300 views);
+//! against the seed's outward normal within [`GraspConfig::max_view_angle`] (GraspNet: 300 views),
+//! and those within [`GraspConfig::top_view_angle`] of straight down (against the desk plane's
+//! normal when known, else world −z): top-down grasps of a rim, whose thin wall's points have
+//! horizontal normals;
 //! [`GraspConfig::angles`] in-plane rotations over [0, π) (GraspNet: 12) and the depths
 //! [`GraspConfig::depths`] (GraspNet: 0.01 … 0.04 m; here also 0.05). The grasp point is the seed, then shifted
 //! along the closing axis to the middle of what the fingers hold (the 2F-85 closes symmetrically).
 //!
+//! The grasp row means what it means to graspnetAPI ([`gripper`]: fingers from 2 cm behind the
+//! grasp point to the fingertips at `depth`, contacts on the fingertip line, height 0.02).
+//!
 //! # Width
-//! The object's points in the pad slab (x ∈ [depth − finger_length, depth], |z| < height/2,
+//! The object's points between the fingers' x range (x ∈ (−depth_base, depth), |z| < height/2,
 //! |y| ≤ max_width, gripper frame) are split along y into runs wherever a gap leaves room for a
-//! finger (≥ finger_thickness + width_margin). The fingers close on the run that contains the grasp
+//! finger (≥ finger_width + width_margin). The fingers close on the run that contains the grasp
 //! point's y (or the two runs around it when it falls into a gap, e.g. the hollow of a cup; or the
 //! nearest run when it lies beyond all of them). width = run extent + width_margin; rejected when
 //! it exceeds the gripper's opening.
 //!
 //! # Rejections
 //! * collision: more than [`GraspConfig::collision_tolerance`] scene points (desk, other objects,
-//!   the object itself) inside a finger, the palm slab or the approach corridor, or a point of
-//!   another segment or of the background between the fingers (the fingers would close on it);
+//!   the object itself) inside a finger or the palm (graspnetAPI's masks), or a point of another
+//!   segment or of the background between the fingers (the fingers would close on it);
 //! * empty: fewer than [`GraspConfig::min_points_between`] object points between the fingers
 //!   (graspnetAPI's `empty_thresh` = 10);
 //! * no contact / no force closure, below;
 //! * approach collision: the executed gripper's swept approach, below (checked in rank order).
 //!
-//! # Contacts and score
-//! The contact of the left finger is the centroid of the object points between the fingers whose y
-//! lies within [`GraspConfig::contact_band`] of the run's lowest y (the first surface the closing
-//! finger meets), its normal the normalised mean of those points' cloud normals, each turned to
-//! face the finger (outward); likewise for the right finger at the highest y. The two contacts are
-//! tested for force closure on GraspNet's μ grid ([`closure`]); score = 1.1 − μ_min.
+//! # Contacts and score: graspnetAPI's label
+//! As graspnetAPI's evaluator (Dex-Net's `close_fingers`), each finger closes along the fingertip
+//! line (x = depth, z = 0) and touches the first surface it meets. On a cloud: each object point
+//! within [`GraspConfig::contact_radius`] of that line gives the y where its tangent plane (its
+//! cloud normal) crosses the line; the left contact is where the lowest of those crossings lie
+//! (the mean of those within [`GraspConfig::contact_band`] of it), its normal the normalised mean
+//! of their normals, each turned to face the finger (outward); likewise for the right finger at
+//! the highest crossing. No such point: no contact. The two contacts are tested for force
+//! closure ([`closure`], Dex-Net's `force_closure`) on GraspNet-1Billion's μ grid 0.1 … 1.0,
+//! which holds every μ of graspnetAPI's evaluator list (0.2 … 1.2) up to 1.0, so the two label a
+//! grasp alike at each of those; score = 1.1 − μ_min, as the paper's Table I reports it. It
+//! saturates (a third of the truth grasps score exactly 1.0), so it does not rank.
 //!
-//! The score written (column 0) is GraspNet's quantised 1.1 − μ_min, as the paper's Table I
-//! reports it; it saturates (a third of the truth grasps score exactly 1.0), so it does not rank.
+//! # Pad contacts: what the executed 2F-85 holds
+//! The real pads ([`robotiq`]) are 37.5 mm long and touch the object where it is widest within
+//! them, not on the fingertip line: a pad contact is the mean of the object points between the
+//! fingers within [`robotiq::PAD_LENGTH`] of the fingertips whose y lies within the contact band
+//! of their lowest (left) or highest (right) y, with the mean of their normals. They decide the
+//! rank (below), not the label: a pad held by its corner on an oblique wall needs μ* ≈ 10 at
+//! those two points but graspnetAPI labels the grasp by its fingertip line, and so do we.
 //!
 //! # Rank, executability and output
 //! Per object, the candidates are ranked (`rank_key`): grasps held on the pad faces before
-//! those held at the pads' tip edges (a contact within [`GraspConfig::min_tip_distance`] of the
-//! fingertips: in the twin, round glassware held so slipped out in 13 of 13 trials, the edge
+//! those held at the pads' tip edges (a pad contact within [`GraspConfig::min_tip_distance`] of
+//! the fingertips: in the twin, round glassware held so slipped out in 13 of 13 trials, the edge
 //! tilting the contact normal 40° off the closing axis; README § Twin), then by the unquantised
-//! friction the contacts need (in buckets of [`RANK_MU_STEP`]), then by the distance of the grasp
+//! friction the pad contacts need (in buckets of [`RANK_MU_STEP`]), then by the distance of the grasp
 //! axis from the object cloud's centroid. In that order each candidate must pass graspnetAPI's SE(3)
 //! non-maximum suppression against the grasps already kept (3 cm / 30°, [`nms`]) and the
 //! executability check ([`executable`]: the real 2F-85 of [`robotiq`], opened to the preshape the
@@ -70,16 +87,18 @@ use serde::{Deserialize, Serialize};
 ///
 /// | field | default | meaning |
 /// |---|---|---|
-/// | `gripper` | Robotiq 2F-85 | [`Gripper`] |
+/// | `gripper` | graspnetAPI's, 85 mm stroke | [`Gripper`] |
 /// | `seeds_per_object` | 48 | farthest-point seeds per object |
 /// | `views` | 300 | Fibonacci views (GraspNet) |
 /// | `max_view_angle` | 60° | kept approaches lie within this angle of −normal |
+/// | `top_view_angle` | 30° | … or within this angle of straight down, from every seed (0: none); without them the twin's truth ceiling was 82.2 %, with them 92.8 % (seeds 1–10; README § Twin) |
 /// | `angles` | 12 | in-plane rotations over [0, π) (GraspNet) |
-/// | `depths` | 0.01, 0.02, 0.03, 0.04, 0.05 | fingertip depth past the grasp point (GraspNet's 0.01–0.04, and 0.05: a side grasp of a 7–8 cm glass needs the fingertips past its axis to hold it on the pad faces) |
+/// | `depths` | 0.01, 0.02, 0.03, 0.04, 0.05 | fingertip depth past the grasp point (GraspNet's 0.01–0.04, and 0.05: a side grasp of a 7–8 cm glass needs the fingertips past its axis to hold it on the pad faces); at most [`MAX_DEPTH`] |
 /// | `width_margin` | 0.01 | added to the held extent (5 mm each side) |
 /// | `min_points_between` | 10 | fewer object points between the fingers: empty |
 /// | `collision_tolerance` | 0 | scene points allowed inside the gripper |
 /// | `contact_band` | 0.002 | depth of the contact patch along the closing axis |
+/// | `contact_radius` | 0.004 | points this near the fingertip line are on it (a 3 mm voxel cloud puts about three there) |
 /// | `min_tip_distance` | 0.005 | contacts nearer the fingertips than this are tip-edge contacts, ranked last |
 /// | `mu_grid` | 0.1 … 1.0 | friction grid (GraspNet-1Billion) |
 /// | `nms_translation`, `nms_rotation` | 0.03, 30° | graspnetAPI NMS |
@@ -96,6 +115,8 @@ pub struct GraspConfig {
     pub views: usize,
     /// Largest angle between an approach and the seed's inward normal, rad.
     pub max_view_angle: f32,
+    /// Approaches within this angle of straight down are tried from every seed, rad (0: none).
+    pub top_view_angle: f32,
     /// In-plane rotations over [0, π).
     pub angles: usize,
     /// Fingertip depths past the grasp point, m.
@@ -108,6 +129,8 @@ pub struct GraspConfig {
     pub collision_tolerance: usize,
     /// Thickness of the contact patch along the closing axis, m.
     pub contact_band: f32,
+    /// Distance from the fingertip line within which cloud points lie on it, m.
+    pub contact_radius: f32,
     /// Grasps with a contact nearer the fingertips than this (along the approach, m) hold the
     /// object with the pads' tip edges: they rank after every grasp held on the pad faces.
     pub min_tip_distance: f32,
@@ -126,16 +149,18 @@ pub struct GraspConfig {
 impl Default for GraspConfig {
     fn default() -> Self {
         GraspConfig {
-            gripper: Gripper::robotiq_2f85(),
+            gripper: Gripper::graspnet(),
             seeds_per_object: 48,
             views: 300,
             max_view_angle: 60f32.to_radians(),
+            top_view_angle: 30f32.to_radians(),
             angles: 12,
             depths: vec![0.01, 0.02, 0.03, 0.04, 0.05],
             width_margin: 0.01,
             min_points_between: 10,
             collision_tolerance: 0,
             contact_band: 0.002,
+            contact_radius: 0.004,
             min_tip_distance: 0.005,
             mu_grid: closure::MU_GRID.to_vec(),
             nms_translation: nms::NMS_TRANSLATION,
@@ -157,13 +182,16 @@ impl GraspConfig {
         if !(self.max_view_angle > 0.0 && self.max_view_angle <= std::f32::consts::PI) {
             return bad("max_view_angle", format!("{} rad must be in (0, π]", self.max_view_angle));
         }
-        if self.depths.is_empty() || self.depths.iter().any(|d| !(d.is_finite() && *d > 0.0 && *d <= self.gripper.finger_length))
-        {
-            return bad("depths", format!("{:?} must be non-empty, each in (0, finger_length]", self.depths));
+        if !(self.top_view_angle >= 0.0 && self.top_view_angle <= std::f32::consts::PI) {
+            return bad("top_view_angle", format!("{} rad must be in [0, π]", self.top_view_angle));
+        }
+        if self.depths.is_empty() || self.depths.iter().any(|d| !(d.is_finite() && *d > 0.0 && *d <= MAX_DEPTH)) {
+            return bad("depths", format!("{:?} m must be non-empty, each in (0, {MAX_DEPTH}]", self.depths));
         }
         for (what, v) in [
             ("width_margin", self.width_margin),
             ("contact_band", self.contact_band),
+            ("contact_radius", self.contact_radius),
             ("min_tip_distance", self.min_tip_distance),
             ("nms_translation", self.nms_translation),
             ("nms_rotation", self.nms_rotation),
@@ -184,6 +212,10 @@ impl GraspConfig {
         Ok(())
     }
 }
+
+/// Deepest grasp, m: the executed 2F-85's finger links are [`robotiq::TIP_X`] −
+/// [`robotiq::PALM_X`] = 58 mm long, so a deeper grasp would put its palm past the grasp point.
+pub const MAX_DEPTH: f32 = (robotiq::TIP_X - robotiq::PALM_X) as f32;
 
 /// Label of background points (desk, unsegmented points) in [`GraspScene::labels`].
 pub const BACKGROUND: u32 = u32::MAX;
@@ -295,7 +327,7 @@ pub enum Rejection {
     Empty,
     /// No usable contact normal on one side.
     NoContact,
-    /// The contacts need more friction than the grid's largest μ.
+    /// The fingertip-line contacts (graspnetAPI's) need more friction than the grid's largest μ.
     NoForceClosure,
     /// The executed 2F-85 ([`robotiq::SweptGripper`]) hits scene points or the support plane
     /// on its approach, or its preshape exceeds the stroke.
@@ -383,17 +415,63 @@ struct Local {
 
 /// Judges one candidate on points already in its gripper frame (grasp point at the origin,
 /// before centring). Returns the grasp in that frame's terms: the y shift of the centre, width,
-/// μ_min and the contacts (gripper frame) with their normals (world frame).
+/// the label's μ_min and contacts (gripper frame) with their normals (world frame), and what the
+/// executed pads hold.
 struct Judged {
     shift_y: f32,
     width: f32,
+    /// The unquantised friction the pad contacts need (the rank's).
     mu_required: f32,
+    /// graspnetAPI's label: the grid μ at which the fingertip-line contacts are in force closure.
     mu_min: f32,
-    /// Distance along the approach from the contact nearer the fingertips to the tips, m.
+    /// Distance along the approach from the pad contact nearer the fingertips to the tips, m.
     tip_distance: f32,
     contacts: [Vec3; 2],
     normals_world: [Vec3; 2],
 }
+
+/// Accumulates the points of one finger's contact patch: those within the contact band of the
+/// first surface the finger meets (the lowest y for the left finger, the highest for the right).
+#[derive(Default)]
+struct Patch {
+    sum: Vec3,
+    normal: Vec3,
+    count: u32,
+}
+
+impl Patch {
+    fn add(&mut self, q: Vec3, n: Vec3, face: Vec3) {
+        self.sum += q;
+        self.normal += if n.dot(face) < 0.0 { -n } else { n };
+        self.count += 1;
+    }
+    /// Centroid (gripper frame) and unit normal (world frame), when the patch has a usable normal.
+    fn contact(&self) -> Option<(Vec3, Vec3)> {
+        (self.count > 0 && self.normal.length_squared() >= 1e-12).then(|| (self.sum / self.count as f32, self.normal.normalize()))
+    }
+}
+
+/// The contacts of both fingers among `pts` (gripper-frame position, world normal), each finger
+/// touching the points within `band` of the extreme y on its side; `None` when a side has none.
+fn contact_pair(pts: &[(Vec3, Vec3)], band: f32, closing: Vec3) -> Option<[(Vec3, Vec3); 2]> {
+    let lo = pts.iter().map(|p| p.0.y).fold(f32::INFINITY, f32::min);
+    let hi = pts.iter().map(|p| p.0.y).fold(f32::NEG_INFINITY, f32::max);
+    let (mut left, mut right) = (Patch::default(), Patch::default());
+    for &(q, n) in pts {
+        if q.y <= lo + band {
+            left.add(q, n, -closing);
+        }
+        if q.y >= hi - band {
+            right.add(q, n, closing);
+        }
+    }
+    Some([left.contact()?, right.contact()?])
+}
+
+/// Points whose normal is within acos of this of perpendicular to the closing axis are not used
+/// to find where the fingertip line meets the surface (their tangent planes run along it; such a
+/// contact would need μ > 10 anyway).
+const MIN_LINE_COSINE: f32 = 0.1;
 
 fn judge(
     scene: &GraspScene,
@@ -404,17 +482,16 @@ fn judge(
     cfg: &GraspConfig,
 ) -> std::result::Result<Judged, Rejection> {
     let g = &cfg.gripper;
-    let pad_start = depth - g.finger_length;
     let mut ys: Vec<f32> = local
         .iter()
-        .filter(|l| scene.labels[l.index as usize] == own && l.p.x >= pad_start && l.p.x <= depth && l.p.y.abs() <= g.max_width)
+        .filter(|l| scene.labels[l.index as usize] == own && l.p.x > -g.depth_base && l.p.x < depth && l.p.y.abs() <= g.max_width)
         .map(|l| l.p.y)
         .collect();
     if ys.is_empty() {
         return Err(Rejection::Empty);
     }
     ys.sort_by(f32::total_cmp);
-    let gap = g.finger_thickness + cfg.width_margin;
+    let gap = g.finger_width + cfg.width_margin;
     let mut runs: Vec<(f32, f32)> = vec![(ys[0], ys[0])];
     for &y in &ys[1..] {
         let last = runs.last_mut().expect("runs is non-empty");
@@ -431,32 +508,29 @@ fn judge(
         return Err(Rejection::TooWide);
     }
     let c = 0.5 * (lo + hi);
+    let pad_start = depth - robotiq::PAD_LENGTH as f32;
+    let r2 = cfg.contact_radius * cfg.contact_radius;
     let mut collisions = 0usize;
     let mut inside = 0usize;
-    let (lo_c, hi_c) = (lo - c, hi - c);
-    let mut left = (Vec3::ZERO, Vec3::ZERO, 0u32);
-    let mut right = (Vec3::ZERO, Vec3::ZERO, 0u32);
+    let mut on_line: Vec<(Vec3, Vec3)> = Vec::new();
+    let mut on_pads: Vec<(Vec3, Vec3)> = Vec::new();
     for l in local {
         let q = Vec3::new(l.p.x, l.p.y - c, l.p.z);
+        let i = l.index as usize;
+        let mine = scene.labels[i] == own;
+        // The fingertip line x = depth, z = 0 (it may pass just beyond the fingers' x range).
+        if mine && q.y.abs() <= 0.5 * width && (q.x - depth).powi(2) + q.z * q.z <= r2 {
+            on_line.push((q, scene.normals[i]));
+        }
         match g.region(q, width, depth) {
             None => {}
             Some(GripperRegion::Closing) => {
-                let i = l.index as usize;
-                if scene.labels[i] != own {
+                if !mine {
                     collisions += 1;
                 } else {
                     inside += 1;
-                    let n = scene.normals[i];
-                    let ny = n.dot(rotation.y_axis);
-                    if q.y <= lo_c + cfg.contact_band {
-                        left.0 += q;
-                        left.1 += if ny > 0.0 { -n } else { n };
-                        left.2 += 1;
-                    }
-                    if q.y >= hi_c - cfg.contact_band {
-                        right.0 += q;
-                        right.1 += if ny < 0.0 { -n } else { n };
-                        right.2 += 1;
+                    if q.x >= pad_start {
+                        on_pads.push((q, scene.normals[i]));
                     }
                 }
             }
@@ -469,22 +543,32 @@ fn judge(
     if inside < cfg.min_points_between {
         return Err(Rejection::Empty);
     }
-    if left.2 == 0 || right.2 == 0 || left.1.length_squared() < 1e-12 || right.1.length_squared() < 1e-12 {
-        return Err(Rejection::NoContact);
-    }
-    let (p1, p2) = (left.0 / left.2 as f32, right.0 / right.2 as f32);
-    let (n1, n2) = (left.1.normalize(), right.1.normalize());
     let to_grip = rotation.transpose();
-    let mu = closure::required_friction(p1, to_grip * n1, p2, to_grip * n2).ok_or(Rejection::NoContact)?;
-    let mu_min = closure::quantise_mu(mu, &cfg.mu_grid).ok_or(Rejection::NoForceClosure)?;
+    let closing = rotation.y_axis;
+    let need =
+        |pair: &[(Vec3, Vec3); 2]| closure::required_friction(pair[0].0, to_grip * pair[0].1, pair[1].0, to_grip * pair[1].1);
+    // Where each point's tangent plane crosses the fingertip line: the surface the line meets.
+    let crossings: Vec<(Vec3, Vec3)> = on_line
+        .iter()
+        .filter_map(|&(q, n)| {
+            let m = to_grip * n;
+            let y = q.y - (m.x * (depth - q.x) - m.z * q.z) / m.y;
+            (m.y.abs() >= MIN_LINE_COSINE && y.abs() <= 0.5 * width).then_some((Vec3::new(depth, y, 0.0), n))
+        })
+        .collect();
+    let label = contact_pair(&crossings, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
+    let pads = contact_pair(&on_pads, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
+    let mu_label = need(&label).ok_or(Rejection::NoContact)?;
+    let mu_pads = need(&pads).ok_or(Rejection::NoContact)?;
+    let mu_min = closure::quantise_mu(mu_label, &cfg.mu_grid).ok_or(Rejection::NoForceClosure)?;
     Ok(Judged {
         shift_y: c,
         width,
-        mu_required: mu,
+        mu_required: mu_pads,
         mu_min,
-        tip_distance: depth - p1.x.max(p2.x),
-        contacts: [p1, p2],
-        normals_world: [n1, n2],
+        tip_distance: depth - pads[0].0.x.max(pads[1].0.x),
+        contacts: [label[0].0, label[1].0],
+        normals_world: [label[0].1, label[1].1],
     })
 }
 
@@ -565,7 +649,7 @@ fn finish(j: &Judged, object_id: u32, t: Vec3, rotation: Mat3, depth: f32, cfg: 
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     grasp: Grasp,
-    /// The unquantised friction its contacts need.
+    /// The unquantised friction its pad contacts need.
     mu_required: f32,
     /// Distance from the contact nearer the fingertips to the tips, m.
     tip_distance: f32,
@@ -586,22 +670,23 @@ fn seed_grasps(
     let t = scene.points[seed];
     let angles = sampling::inplane_angles(cfg.angles);
     let d_max = cfg.depths.iter().copied().fold(f32::MIN, f32::max);
-    let d_min = cfg.depths.iter().copied().fold(f32::MAX, f32::min);
-    let x_min = d_min - g.finger_length - g.palm_thickness - g.approach_clearance;
-    let r_yz = g.max_width + 0.5 * cfg.width_margin + g.finger_thickness;
+    let x_min = -(g.depth_base + g.finger_width);
+    let r_yz = g.max_width + 0.5 * cfg.width_margin + g.finger_width;
     let r2 = r_yz * r_yz + 0.25 * g.height * g.height;
     let mut out = Vec::new();
     let mut rej = RejectionCounts::default();
     let mut count = 0u64;
     let mut view_pts: Vec<(f32, f32, f32, u32)> = Vec::with_capacity(near.len());
     let mut local: Vec<Local> = Vec::with_capacity(near.len());
-    for &a in &sampling::approach_directions(views, n_out, cfg.max_view_angle) {
+    let down = -scene.support.map_or(Vec3::Z, |(n, _)| n);
+    let dirs = sampling::approach_directions(views, n_out, cfg.max_view_angle, down, cfg.top_view_angle);
+    for &a in &dirs {
         let base = rotation_from_approach(a, 0.0);
         view_pts.clear();
         for &i in near {
             let d = scene.points[i as usize] - t;
             let x = d.dot(base.x_axis);
-            if x < x_min || x > d_max {
+            if x <= x_min || x > d_max + cfg.contact_radius {
                 continue;
             }
             let (u, v) = (d.dot(base.y_axis), d.dot(base.z_axis));
@@ -640,7 +725,7 @@ pub const RANK_MU_STEP: f32 = 0.05;
 
 /// The rank key of a candidate (less is better): whether a contact lies within
 /// [`GraspConfig::min_tip_distance`] of the fingertips (held by the pads' tip edges), the
-/// friction its contacts need in buckets of [`RANK_MU_STEP`] (the grasp holds on a more
+/// friction its pad contacts need in buckets of [`RANK_MU_STEP`] (the grasp holds on a more
 /// slippery surface), then the distance of the grasp axis (the line through the grasp point
 /// along the closing axis) from the object cloud's centroid, m (the lifted object's weight
 /// twists the pads less).
@@ -712,8 +797,8 @@ pub fn predict_with_progress(
     let views = sampling::fibonacci_views(cfg.views);
     let g = &cfg.gripper;
     let d_max = cfg.depths.iter().copied().fold(f32::MIN, f32::max);
-    let x_reach = (g.finger_length + g.palm_thickness + g.approach_clearance).max(d_max);
-    let r_yz = g.max_width + 0.5 * cfg.width_margin + g.finger_thickness;
+    let x_reach = (g.depth_base + g.finger_width).max(d_max + cfg.contact_radius);
+    let r_yz = g.max_width + 0.5 * cfg.width_margin + g.finger_width;
     let radius2 = x_reach * x_reach + r_yz * r_yz + 0.25 * g.height * g.height;
 
     // (object, seed, outward normal) jobs, in a fixed order.

@@ -8,12 +8,21 @@
 //! x = [`TIP_X`].
 //!
 //! # How a grasp row maps onto it
-//! A grasp row (graspnetAPI layout, [`super::gripper`]) with rotation R, translation t and depth
-//! d is executed with this gripper's frame at rotation R and origin t − ([`TIP_X`] − d)·x: the
-//! fingertips reach d past the grasp point. Before the approach the fingers open to the row's
-//! width + [`PRESHAPE_MARGIN`] (a row whose width plus that margin exceeds [`STROKE`] is not
+//! A grasp row (graspnetAPI layout and meaning, [`super::gripper`]) with rotation R, translation
+//! t and depth d is executed with this gripper's frame at rotation R and origin t − ([`TIP_X`] −
+//! d)·x: the fingertips reach d past the grasp point. Before the approach the fingers open to the
+//! row's width + [`PRESHAPE_MARGIN`] (a row whose width plus that margin exceeds [`STROKE`] is not
 //! executable); the gripper starts [`APPROACH_DISTANCE`] behind the grasp pose along x and moves
-//! straight to it.
+//! straight to it. Part by part (grasp frame, m):
+//!
+//! | | graspnetAPI's row ([`super::Gripper`]) | the executed 2F-85 |
+//! |---|---|---|
+//! | fingertips | x = d | x = d |
+//! | contact | first surface on the fingertip line x = d, z = 0 | anywhere on the pads, x ∈ [d − [`PAD_LENGTH`], d], \|z\| ≤ [`PAD_WIDTH`]/2 |
+//! | fingers | x ∈ (−0.02, d), 10 mm thick, 20 mm high | pads 4 mm + links 8 mm thick, 22 mm wide, x ∈ [d − 0.058, d] |
+//! | palm | x ∈ (−0.03, −0.02], as wide as the fingers | knuckle housing 60 × 40 mm at x ≤ d − 0.058, then the Ø 75 mm base at x ≤ d − 0.088 |
+//! | width | opening of the row, ≤ 85 mm | opens to width + 10 mm on the approach (≤ the 85 mm stroke), then closes until it holds |
+//! | approach | none checked | swept 0.10 m along −x, every part inflated by [`CHECK_CLEARANCE`] |
 //!
 //! # The parts (gripper frame, m)
 //!

@@ -44,11 +44,12 @@ pub fn fibonacci_views(n: usize) -> Vec<Vec3> {
         .collect()
 }
 
-/// The approach directions (−view for each of `n` Fibonacci views) that point against the
-/// outward normal `n_out` within `max_angle` (rad): approach · (−n_out) ≥ cos max_angle.
-pub fn approach_directions(views: &[Vec3], n_out: Vec3, max_angle: f32) -> Vec<Vec3> {
-    let c = max_angle.cos();
-    views.iter().map(|&v| -v).filter(|a| a.dot(-n_out) >= c).collect()
+/// The approach directions (−view for each of the Fibonacci `views`, in their order) that point
+/// against the outward normal `n_out` within `max_angle`, or along `down` (a unit vector) within
+/// `top_angle` (rad): approach · (−n_out) ≥ cos max_angle or approach · down ≥ cos top_angle.
+pub fn approach_directions(views: &[Vec3], n_out: Vec3, max_angle: f32, down: Vec3, top_angle: f32) -> Vec<Vec3> {
+    let (c, c_top) = (max_angle.cos(), top_angle.cos());
+    views.iter().map(|&v| -v).filter(|a| a.dot(-n_out) >= c || (top_angle > 0.0 && a.dot(down) >= c_top)).collect()
 }
 
 /// `n` in-plane angles evenly over [0, π) (the gripper is symmetric under a half turn), rad.
@@ -80,9 +81,18 @@ mod tests {
         let mean = v.iter().copied().sum::<Vec3>() / 300.0;
         assert!(mean.length() < 0.01);
         // A 60° cone holds (1 − cos 60°)/2 = 25 % of a uniform sphere.
-        let kept = approach_directions(&v, Vec3::Z, 60f32.to_radians());
+        let kept = approach_directions(&v, Vec3::Z, 60f32.to_radians(), Vec3::NEG_Z, 0.0);
         assert!((kept.len() as i32 - 75).abs() <= 3, "{} views kept", kept.len());
         assert!(kept.iter().all(|a| a.z <= -0.5 + 1e-6));
+        // With a horizontal normal (+x) the views within 30° of straight down join those within
+        // 60° of −x, each once.
+        let side = approach_directions(&v, Vec3::X, 60f32.to_radians(), Vec3::NEG_Z, 30f32.to_radians());
+        let top: Vec<_> = side.iter().filter(|a| a.dot(Vec3::NEG_X) < 0.5 - 1e-6).collect();
+        assert!(!top.is_empty() && top.iter().all(|a| a.z <= -(30f32.to_radians().cos()) + 1e-6));
+        let cone = v.iter().filter(|w| w.z >= 30f32.to_radians().cos()).count();
+        let overlap = v.iter().filter(|w| w.z >= 30f32.to_radians().cos() && w.x >= 0.5).count();
+        let base = approach_directions(&v, Vec3::X, 60f32.to_radians(), Vec3::NEG_Z, 0.0).len();
+        assert_eq!(side.len(), base + cone - overlap);
     }
 
     #[test]
