@@ -131,6 +131,9 @@ struct CloudArgs {
     /// `rays`: drop a point when more than this share of the views that judge it see through it (1: off).
     #[arg(long, default_value_t = 1.0)]
     max_see_through: f32,
+    /// `rays`: keep a point only when at least this share of the training views frame it (0: off).
+    #[arg(long, default_value_t = nerf::RayCloudConfig::default().min_view_share)]
+    min_view_share: f32,
 }
 
 /// How `nerf cloud` takes its points.
@@ -501,6 +504,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
                 min_views: a.min_views,
                 tolerance: a.tolerance,
                 max_see_through: a.max_see_through,
+                min_view_share: a.min_view_share,
             };
             let cloud = nerf::ray_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &cfg)?;
             let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));

@@ -62,6 +62,8 @@ pub struct RenderBudget {
     /// independent random numbers; their PSNR measures the NeRF, not the renderer's noise);
     /// None: no references.
     pub reference_spp: Option<u32>,
+    /// A named lighting replacing the preset's (`light_array`, `studio`: `scenes::spec::Lighting`).
+    pub lighting: Option<scenes::spec::Lighting>,
 }
 
 /// `[grasp]`: grasp prediction and how many grasps per object are executed.
@@ -364,6 +366,9 @@ impl BenchConfig {
         }
         if let Some(spp) = self.render.spp {
             spec.render.spp = spp;
+        }
+        if let Some(l) = self.render.lighting {
+            spec.lighting = Some(l);
         }
         spec.validate()?;
         Ok(spec)

@@ -96,6 +96,20 @@ pub enum Environment {
         /// Radiance below the horizon.
         ground: [f32; 3],
     },
+    /// A procedural photo studio: a dim room (`ambient` above the horizon, 40 % of it below)
+    /// with `panels` tall softboxes evenly around the horizon (each 20° wide in azimuth, from the
+    /// horizon to 40° elevation, the first centred at azimuth [`STUDIO_FIRST_PANEL_DEG`]) and
+    /// two ceiling strip lights along world y (see [`Environment::eval_procedural`]), all of
+    /// radiance `panel`: sharp-edged, structured surroundings that glass reflects and refracts
+    /// recognisably from every view, as a real room's windows and lamps do.
+    Studio {
+        /// Radiance of the room's walls and ceiling.
+        ambient: [f32; 3],
+        /// Radiance of the softboxes and strip lights.
+        panel: [f32; 3],
+        /// Number of softboxes around the horizon (0 … 12).
+        panels: u32,
+    },
     /// An equirectangular (lat-long) HDR map in an EXR file: u = azimuth from +x towards +y,
     /// v = 0 at +z (up).
     Map {
@@ -116,6 +130,12 @@ impl Environment {
         let colours: Vec<(&str, &[f32; 3])> = match self {
             Environment::Uniform { radiance } => vec![("radiance", radiance)],
             Environment::Sky { zenith, horizon, ground } => vec![("zenith", zenith), ("horizon", horizon), ("ground", ground)],
+            Environment::Studio { ambient, panel, panels } => {
+                if *panels > 12 {
+                    return Err(crate::SceneError::invalid("environment.panels", panels, "at most 12 softboxes"));
+                }
+                vec![("ambient", ambient), ("panel", panel)]
+            }
             Environment::Map { scale, rotation, .. } => {
                 check_range("environment.scale", *scale, 0.0, 1e6)?;
                 check_range("environment.rotation", *rotation, -100.0, 100.0)?;
@@ -144,14 +164,56 @@ impl Environment {
                 let lobe = |w: Vec3| (d.dot(w) - 0.95).max(0.0) * 20.0;
                 Some(base * (1.0 + 3.0 * lobe(w1) + 1.5 * lobe(w2)))
             }
+            Environment::Studio { ambient, panel, panels } => {
+                let (ambient, panel) = (Vec3::from(*ambient), Vec3::from(*panel));
+                let elevation = d.z.clamp(-1.0, 1.0).asin().to_degrees();
+                let azimuth = d.y.atan2(d.x).to_degrees();
+                let spacing = 360.0 / (*panels).max(1) as f32;
+                let off = (azimuth - STUDIO_FIRST_PANEL_DEG).rem_euclid(spacing);
+                let on_softbox = *panels > 0 && (0.0..=40.0).contains(&elevation) && (off <= 10.0 || off >= spacing - 10.0);
+                // Two strips on a ceiling at unit height: x ∈ ±[0.3, 0.45], |y| < 1.2.
+                let (cx, cy) = (d.x / d.z.max(1e-6), d.y / d.z.max(1e-6));
+                let on_strip = d.z > 0.3 && (0.3..=0.45).contains(&cx.abs()) && cy.abs() < 1.2;
+                Some(if on_softbox || on_strip {
+                    panel
+                } else if d.z >= 0.0 {
+                    ambient
+                } else {
+                    0.4 * ambient
+                })
+            }
             Environment::Map { .. } => None,
         }
     }
 }
 
+/// Azimuth of the first softbox of [`Environment::Studio`], degrees from world +x towards +y.
+pub const STUDIO_FIRST_PANEL_DEG: f32 = 15.0;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn studio_softboxes_and_strips_are_where_documented() {
+        let studio = Environment::Studio { ambient: [0.2; 3], panel: [5.0; 3], panels: 4 };
+        assert!(studio.validate().is_ok());
+        let at = |az: f32, el: f32| {
+            let (a, e) = (az.to_radians(), el.to_radians());
+            studio.eval_procedural(Vec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())).unwrap().x
+        };
+        // Softboxes centred at 15°, 105°, 195°, 285°, each ±10° wide, 0–40° high.
+        for (az, el, v) in [(15.0, 20.0, 5.0), (110.0, 5.0, 5.0), (-75.0, 39.0, 5.0), (60.0, 20.0, 0.2), (15.0, 45.0, 0.2)] {
+            assert_eq!(at(az, el), v, "azimuth {az}°, elevation {el}°");
+        }
+        assert_eq!(at(0.0, -30.0), 0.2 * 0.4, "the floor");
+        // Ceiling strips at |x/z| ∈ [0.3, 0.45]: 20° off the zenith towards ±x lies on one.
+        assert_eq!(at(0.0, 70.0), 5.0);
+        assert_eq!(at(180.0, 70.0), 5.0);
+        assert_eq!(at(90.0, 70.0), 0.2);
+        assert!(Environment::Studio { ambient: [0.2; 3], panel: [5.0; 3], panels: 13 }.validate().is_err());
+        assert!(Environment::Studio { ambient: [-1.0; 3], panel: [5.0; 3], panels: 4 }.validate().is_err());
+    }
+
     #[test]
     fn blackbody_is_white_at_the_white_point_warm_below_and_blue_above() {
         let lum = |c: [f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];

@@ -450,6 +450,7 @@ impl Randomization {
             ranges: self.ranges.clone(),
             lights,
             environment,
+            lighting: None,
             rigs: RigsSpec { panoramic: Some(panoramic), top_down: None::<TopDownSpec> },
             render: self.render.clone(),
         };

@@ -484,6 +484,10 @@ pub struct SceneSpec {
     /// Environment light.
     #[serde(default = "default_environment")]
     pub environment: Environment,
+    /// A named lighting that replaces `lights` and/or `environment` when the scene resolves
+    /// (none: both as written).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lighting: Option<Lighting>,
     /// Camera rigs.
     #[serde(default)]
     pub rigs: RigsSpec,
@@ -491,6 +495,48 @@ pub struct SceneSpec {
     #[serde(default)]
     pub render: RenderSettings,
 }
+/// Named lightings of a spec (`lighting = "…"`), for studying how lighting shows glass to a NeRF
+/// (README § Figures). Each keeps the scene's total light power and is deterministic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lighting {
+    /// Dex-NeRF's light array: the spec's area lights replaced by [`LIGHT_ARRAY_SIDE`]² small
+    /// lights (6 × 6 cm, facing down) on a 15 cm grid 0.8 m above the desk centre, sharing the
+    /// replaced lights' total power equally; the environment as written.
+    LightArray,
+    /// The spec's area lights in a photo studio ([`Environment::Studio`]: a dim room, four
+    /// softboxes around the horizon and two ceiling strips) instead of the environment.
+    Studio,
+}
+
+/// Lights per side of [`Lighting::LightArray`].
+pub const LIGHT_ARRAY_SIDE: usize = 5;
+
+impl Lighting {
+    /// The area lights and environment of this lighting, from a spec's `lights` and
+    /// `environment`.
+    pub fn apply(self, lights: &[AreaLight], environment: &Environment) -> (Vec<AreaLight>, Environment) {
+        match self {
+            Lighting::LightArray => {
+                let power = lights.iter().fold(Vec3::ZERO, |p, l| p + Vec3::from(l.radiance) * l.area());
+                let (size, pitch, n) = (0.06f32, 0.15f32, LIGHT_ARRAY_SIDE);
+                let radiance = (power / ((n * n) as f32 * size * size)).to_array();
+                let half = 0.5 * (n - 1) as f32 * pitch;
+                let array = (0..n * n)
+                    .map(|k| {
+                        let centre = Vec3::new(-half + pitch * (k % n) as f32, -half + pitch * (k / n) as f32, 0.8);
+                        AreaLight::facing_down(centre, size, size, radiance)
+                    })
+                    .collect();
+                (array, environment.clone())
+            }
+            Lighting::Studio => {
+                (lights.to_vec(), Environment::Studio { ambient: [0.25, 0.25, 0.26], panel: [4.0, 3.9, 3.8], panels: 4 })
+            }
+        }
+    }
+}
+
 fn default_environment() -> Environment {
     Environment::Sky { zenith: [0.9, 0.95, 1.0], horizon: [0.7, 0.7, 0.68], ground: [0.25, 0.22, 0.2] }
 }
@@ -660,8 +706,12 @@ impl SceneSpec {
                 Ok(objects) => break objects,
             }
         };
-        let lights =
+        let lights: Vec<AreaLight> =
             self.lights.iter().map(|l| AreaLight::facing_down(Vec3::from(l.centre), l.size[0], l.size[1], l.radiance)).collect();
+        let (lights, environment) = match self.lighting {
+            Some(l) => l.apply(&lights, &self.environment),
+            None => (lights, self.environment.clone()),
+        };
         let mut rigs = Vec::new();
         if let Some(p) = &self.rigs.panoramic {
             let target = Vec3::from(p.target);
@@ -717,7 +767,7 @@ impl SceneSpec {
             desk: Desk { size: self.desk.size, thickness: self.desk.thickness, texture: self.desk.texture.clone() },
             objects,
             lights,
-            environment: self.environment.clone(),
+            environment,
             rigs,
             render: self.render.clone(),
         })
@@ -893,6 +943,24 @@ mod tests {
         assert_eq!(s.objects.iter().filter(|o| !o.is_transparent()).count(), 2);
         assert_eq!(s.rig("panoramic").unwrap().cameras.len(), 60);
         assert_eq!(s.rig("top_down").unwrap().cameras.len(), 1);
+    }
+
+    #[test]
+    fn named_lightings_keep_the_power_and_the_rest_of_the_scene() {
+        let plain = SceneSpec::load("default").unwrap();
+        let base = plain.resolve().unwrap();
+        let power = |lights: &[AreaLight]| lights.iter().fold(Vec3::ZERO, |p, l| p + Vec3::from(l.radiance) * l.area());
+        let array = SceneSpec { lighting: Some(Lighting::LightArray), ..plain.clone() }.resolve().unwrap();
+        assert_eq!(array.lights.len(), LIGHT_ARRAY_SIDE * LIGHT_ARRAY_SIDE);
+        assert!((power(&array.lights) - power(&base.lights)).abs().max_element() < 1e-3 * power(&base.lights).max_element());
+        assert!(array.lights.iter().all(|l| (l.centre().z - 0.8).abs() < 1e-6 && l.normal().z < -0.999));
+        assert_eq!((array.environment.clone(), array.objects.clone()), (base.environment.clone(), base.objects.clone()));
+        let studio = SceneSpec { lighting: Some(Lighting::Studio), ..plain.clone() }.resolve().unwrap();
+        assert!(matches!(studio.environment, Environment::Studio { panels: 4, .. }));
+        assert_eq!((studio.lights.clone(), studio.objects.clone()), (base.lights.clone(), base.objects.clone()));
+        // A spec names it as `lighting = "studio"`.
+        let text = format!("lighting = \"studio\"\n{}", PRESETS[0].1);
+        assert_eq!(SceneSpec::from_toml(&text, Path::new("t.toml")).unwrap().lighting, Some(Lighting::Studio));
     }
 
     #[test]

@@ -280,6 +280,41 @@ fn a_neighbour_between_home_and_the_grasp_is_never_touched() {
     assert_eq!(r.collided_with.as_deref(), Some("object_2"));
 }
 
+/// Issue 17: a grasp the grasp stage passes as executable (the swept 2F-85 against the cloud
+/// and the desk plane) meets no collision on its approach in the twin, on a scene where the
+/// check matters: a tall box 15 mm beside the cup blocks approaches the cup alone allows, and
+/// most of the grasps the check refuses there do collide.
+#[test]
+fn grasps_the_grasp_stage_passes_do_not_collide_in_the_twin() {
+    use pipeline::grasp::{self, GraspConfig, GraspScene};
+    let mut scene = cup_scene();
+    let mut boxy = tall_box();
+    let gap = 0.015;
+    boxy.world_from_object = Pose::new(Quat::IDENTITY, CUP_AT + Vec3::new(CUP.radius_top + gap + 0.03, 0.0, 0.0));
+    scene.objects.push(boxy);
+    let cloud = |o: &SceneObject, seed| {
+        let (points, normals) = o.world_mesh().sample_surface(4000, seed).into_iter().unzip();
+        pipeline::PointCloud { points, normals, colors: Vec::new() }
+    };
+    let (cup, block) = (cloud(&scene.objects[0], 1), cloud(&scene.objects[1], 2));
+    let none = pipeline::PointCloud::default();
+    let alone = GraspScene::new(&[(1, &cup)], &none).unwrap().with_support(Vec3::Z, 0.0).unwrap();
+    let crowded = GraspScene::new(&[(1, &cup), (2, &block)], &none).unwrap().with_support(Vec3::Z, 0.0).unwrap();
+    let cfg = GraspConfig { seeds_per_object: 16, top_k: 40, ..GraspConfig::default() };
+    let candidates = grasp::predict(&alone, &cfg).unwrap().grasps;
+    let (pass, refused): (Vec<_>, Vec<_>) = candidates.iter().partition(|g| grasp::executable(&crowded, g, &cfg));
+    assert!(pass.len() >= 5 && refused.len() >= 5, "{} pass, {} refused", pass.len(), refused.len());
+    let twin = Twin::new(&scene, &opts(Mode::Floating)).unwrap();
+    let outcome = |g: &grasp::Grasp| run(&twin, &Grasp::from_row(&g.to_row(), 0).unwrap());
+    for g in &pass {
+        let r = outcome(g);
+        assert!(!matches!(r.outcome, Outcome::Collision | Outcome::TransitCollision), "{g:?}: {r:?}");
+    }
+    let collided =
+        refused.iter().filter(|g| matches!(outcome(g).outcome, Outcome::Collision | Outcome::TransitCollision)).count();
+    assert!(2 * collided >= refused.len(), "only {collided} of {} refused grasps collide", refused.len());
+}
+
 /// A 6 × 6 × 16 cm box (id 2) with the tiny preset's box material.
 fn tall_box() -> SceneObject {
     let tiny = SceneSpec::load("tiny").unwrap().resolve().unwrap();

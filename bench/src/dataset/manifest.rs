@@ -105,6 +105,7 @@ impl Statistics {
             let env = match r.environment {
                 scenes::Environment::Uniform { .. } => "uniform",
                 scenes::Environment::Sky { .. } => "sky",
+                scenes::Environment::Studio { .. } => "studio",
                 scenes::Environment::Map { .. } => "map",
             };
             *envs.entry(env.to_string()).or_insert(0) += 1;

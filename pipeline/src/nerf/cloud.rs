@@ -195,11 +195,16 @@ pub struct RayCloudConfig {
     /// through it; 1 turns the test off. A surface stops the rays of the views that see it,
     /// while fog's first crossings scatter in depth, so other views' rays pass them.
     pub max_see_through: f32,
+    /// A point is kept only when at least this share of all the views frame it (it projects
+    /// into their image, hidden or not); 0 turns the test off. The workspace a capture orbits is
+    /// framed by nearly every view, while the desk's periphery, seen by few views and at grazing
+    /// angles, is where a NeRF's floaters gather (README § NeRF).
+    pub min_view_share: f32,
 }
 
 impl Default for RayCloudConfig {
     fn default() -> Self {
-        RayCloudConfig { sigma: 30.0, downscale: 2, min_views: 2, tolerance: 0.005, max_see_through: 1.0 }
+        RayCloudConfig { sigma: 30.0, downscale: 2, min_views: 2, tolerance: 0.005, max_see_through: 1.0, min_view_share: 0.9 }
     }
 }
 
@@ -218,11 +223,10 @@ impl RayCloudConfig {
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(PipelineError::invalid("ray cloud tolerance", format!("{}: must be a positive length", self.tolerance)));
         }
-        if !(0.0..=1.0).contains(&self.max_see_through) {
-            return Err(PipelineError::invalid(
-                "ray cloud max_see_through",
-                format!("{}: must be a share in 0..=1", self.max_see_through),
-            ));
+        for (name, share) in [("max_see_through", self.max_see_through), ("min_view_share", self.min_view_share)] {
+            if !(0.0..=1.0).contains(&share) {
+                return Err(PipelineError::invalid(format!("ray cloud {name}"), format!("{share}: must be a share in 0..=1")));
+            }
         }
         Ok(())
     }
@@ -307,7 +311,9 @@ pub struct CrossingView {
 /// What another view says about a point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Verdict {
-    /// The point is outside the view, or behind the view's crossing (hidden): no evidence.
+    /// The point is behind the view or projects outside its image.
+    OutOfFrame,
+    /// The point is behind the view's crossing (hidden): no evidence.
     Unseen,
     /// The view has a crossing within the tolerance at the point's pixel or a neighbour.
     Agrees,
@@ -319,11 +325,11 @@ enum Verdict {
 impl CrossingView {
     /// This view's verdict on world point `p` with depth agreement `tolerance` (m).
     fn verdict(&self, p: Vec3, tolerance: f32) -> Verdict {
-        let Some((px, depth)) = self.camera.project(p) else { return Verdict::Unseen };
+        let Some((px, depth)) = self.camera.project(p) else { return Verdict::OutOfFrame };
         let (w, h) = (self.camera.width as i64, self.camera.height as i64);
         let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
         if x < 0 || y < 0 || x >= w || y >= h {
-            return Verdict::Unseen;
+            return Verdict::OutOfFrame;
         }
         let mut through = true;
         for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
@@ -342,9 +348,9 @@ impl CrossingView {
 }
 
 /// The fused cloud of first-crossing views (world m): every view's crossing inside `region` that
-/// at least `cfg.min_views` views (its own included) agree on within `cfg.tolerance` and that at
-/// most a `cfg.max_see_through` share of the views with a verdict see through (see
-/// [`RayCloudConfig`]), in view and pixel order.
+/// at least `cfg.min_views` views (its own included) agree on within `cfg.tolerance`, that at
+/// most a `cfg.max_see_through` share of the views with a verdict see through, and that at least
+/// a `cfg.min_view_share` of all views frame (see [`RayCloudConfig`]), in view and pixel order.
 pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, cfg: &RayCloudConfig) -> Vec<Vec3> {
     views
         .iter()
@@ -363,17 +369,22 @@ pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, cfg: &RayCloudConfi
                     if !region.contains(p) {
                         return None;
                     }
-                    let (mut agree, mut through) = (1usize, 0usize);
+                    let (mut agree, mut through, mut framed) = (1usize, 0usize, 1usize);
                     for (j, other) in views.iter().enumerate() {
                         if j != i {
-                            match other.verdict(p, cfg.tolerance) {
+                            let verdict = other.verdict(p, cfg.tolerance);
+                            framed += usize::from(verdict != Verdict::OutOfFrame);
+                            match verdict {
                                 Verdict::Agrees => agree += 1,
                                 Verdict::SeesThrough => through += 1,
-                                Verdict::Unseen => {}
+                                Verdict::Unseen | Verdict::OutOfFrame => {}
                             }
                         }
                     }
-                    (agree >= cfg.min_views && through as f32 <= cfg.max_see_through * (agree + through) as f32).then_some(p)
+                    (agree >= cfg.min_views
+                        && through as f32 <= cfg.max_see_through * (agree + through) as f32
+                        && framed as f32 >= cfg.min_view_share * views.len() as f32)
+                        .then_some(p)
                 })
                 .collect::<Vec<_>>()
         })
@@ -433,7 +444,7 @@ mod tests {
         // A floater in one view only: 10 cm in front of the plane at b's centre pixel.
         let centre = (15 * 40 + 20) as usize;
         b.z[centre] -= 0.1;
-        let cfg = |min_views| RayCloudConfig { min_views, ..Default::default() };
+        let cfg = |min_views| RayCloudConfig { min_views, min_view_share: 0.0, ..Default::default() };
         let fused = fuse_crossings(&[a.clone(), b.clone()], &region, &cfg(2));
         assert!(fused.iter().all(|p| p.z.abs() < 1e-4), "every kept point lies on the plane");
         let alone = fuse_crossings(&[a.clone(), b.clone()], &region, &cfg(1));
@@ -443,7 +454,19 @@ mod tests {
         assert!(fused.len() > 40 * 30 && fused.len() < 2 * 40 * 30 - 1, "{}", fused.len());
         // A region that excludes the plane keeps nothing.
         let above = Aabb { min: Vec3::new(-1.0, -1.0, 0.01), max: Vec3::new(1.0, 1.0, 0.5) };
-        assert!(fuse_crossings(&[a, b], &above, &cfg(1)).iter().all(|p| p.z >= 0.01));
+        assert!(fuse_crossings(&[a.clone(), b.clone()], &above, &cfg(1)).iter().all(|p| p.z >= 0.01));
+        // With the framing test one view's points need the other view to frame them too (its
+        // image, hidden or not): the same set as two agreeing views here, floater included,
+        // since b's image frames its own floater and a's frames the plane behind it.
+        let share = |s| RayCloudConfig { min_views: 1, min_view_share: s, ..Default::default() };
+        let framed = fuse_crossings(&[a.clone(), b.clone()], &region, &share(0.9));
+        assert!(framed.len() >= fused.len() && framed.len() < alone.len(), "{} of {}", framed.len(), alone.len());
+        assert!(
+            framed
+                .iter()
+                .all(|p| a.camera.project(*p).is_some_and(|(px, _)| px.x >= 0.0 && px.y >= 0.0 && px.x < 40.0 && px.y < 30.0))
+        );
+        assert_eq!(fuse_crossings(&[a, b], &region, &share(0.5)).len(), alone.len(), "half of two views is one");
     }
 
     #[test]
@@ -454,6 +477,7 @@ mod tests {
             (RayCloudConfig { downscale: 0, ..Default::default() }, "downscale"),
             (RayCloudConfig { min_views: 0, ..Default::default() }, "min_views"),
             (RayCloudConfig { tolerance: f32::NAN, ..Default::default() }, "tolerance"),
+            (RayCloudConfig { min_view_share: 1.5, ..Default::default() }, "min_view_share"),
         ] {
             let e = cfg.validate().unwrap_err().to_string();
             assert!(e.contains(what), "{what}: {e}");
