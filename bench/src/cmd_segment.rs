@@ -23,9 +23,10 @@ pub struct Args {
     /// Seed of the RANSAC plane fit.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Standard height of the shape prior, m (scale α = h_std / d_max).
-    #[arg(long, default_value_t = 0.1)]
-    h_std: f32,
+    /// Standard height of the shape prior, m (scale α = h_std / d_max); overrides
+    /// `--pose-config`'s (default 0.1).
+    #[arg(long)]
+    h_std: Option<f32>,
     /// Write the per-object PLY files as ASCII instead of binary little endian.
     #[arg(long)]
     ascii: bool,
@@ -33,6 +34,17 @@ pub struct Args {
     /// missing fields take their defaults; `--seed` sets `plane.seed`).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Pose-estimation parameters as JSON (fields of `pipeline::pose::PoseConfig`; missing fields
+    /// take their defaults).
+    #[arg(long)]
+    pose_config: Option<PathBuf>,
+}
+
+/// Reads a JSON config file into `T`; no file: `T::default()`.
+fn read_config<T: serde::de::DeserializeOwned + Default>(path: Option<&PathBuf>) -> anyhow::Result<T> {
+    let Some(path) = path else { return Ok(T::default()) };
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
 /// Runs the subcommand.
@@ -40,16 +52,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cloud = read_ply(&args.cloud)?;
     let read_s = t0.elapsed().as_secs_f64();
-    let mut config = match &args.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            serde_json::from_str::<SegmentConfig>(&text).with_context(|| format!("parsing {}", path.display()))?
-        }
-        None => SegmentConfig::default(),
-    };
+    let mut config: SegmentConfig = read_config(args.config.as_ref())?;
     config.plane.seed = args.seed;
+    let mut pose_config: PoseConfig = read_config(args.pose_config.as_ref())?;
+    if let Some(h) = args.h_std {
+        pose_config.h_std = h;
+    }
     pipeline::cloud::ply::check_output_folder(&args.out)?;
-    let pose_config = PoseConfig { h_std: args.h_std, ..PoseConfig::default() };
     let t1 = Instant::now();
     let seg = segment_scene(&cloud, &config).with_context(|| format!("segmenting {}", args.cloud.display()))?;
     let segment_s = t1.elapsed().as_secs_f64();

@@ -234,6 +234,14 @@ pub struct BenchConfig {
     /// Grasp execution in the twin.
     #[serde(default)]
     pub twin: TwinSettings,
+    /// `[segment]`: the segmentation's parameters for every method's cloud
+    /// (`pipeline::segment::SegmentConfig`, lengths in m; the desk plane's RANSAC seed is the
+    /// scene's seed).
+    #[serde(default)]
+    pub segment: pipeline::segment::SegmentConfig,
+    /// `[pose]`: the pose estimation's parameters (`pipeline::pose::PoseConfig`).
+    #[serde(default)]
+    pub pose: pipeline::pose::PoseConfig,
 }
 
 impl BenchConfig {
@@ -421,5 +429,27 @@ mod tests {
             }
         }
         assert!(loaded.len() >= 5, "{loaded:?}");
+    }
+
+    /// `[segment]` and `[pose]` reach the stages' parameters; their unknown fields are errors.
+    #[test]
+    fn segment_and_pose_sections_set_their_parameters() {
+        let dir = std::env::temp_dir().join(format!("gg-config-seg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = "name = \"t\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n";
+        let load = |extra: &str| {
+            let p = dir.join("c.toml");
+            std::fs::write(&p, format!("{base}{extra}")).unwrap();
+            BenchConfig::load(&p)
+        };
+        let c = load("[segment]\nsmoothness_deg = 20.0\n[pose]\nprotrusion_margin = 0.008\n").unwrap();
+        assert_eq!((c.segment.smoothness_deg, c.segment.k), (20.0, pipeline::segment::SegmentConfig::default().k));
+        assert_eq!(c.pose.protrusion_margin, 0.008);
+        assert_eq!(load("").unwrap().segment, pipeline::segment::SegmentConfig::default());
+        for bad in ["[segment]\nsmoothnes_deg = 20.0\n", "[pose]\nmargin = 0.008\n"] {
+            let e = format!("{:#}", load(bad).unwrap_err());
+            assert!(e.contains("unknown field"), "{bad}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -547,8 +547,26 @@ fn method_stages(
     let owner = method_dir(if m == Method::NerfPrior { Method::Nerf } else { m });
     let seg_name = format!("methods/{owner}/segment");
     let cp = path_arg(cloud_path)?;
-    let seg_key =
-        job.command(&seg_name, cloud_key, &args(&["segment", "--cloud", &cp, "--out", "{dir}", "--seed", &job_seed(shared)]))?;
+    let seg_configs = (serde_json::to_string(&config.segment)?, serde_json::to_string(&config.pose)?);
+    let seg_args = args(&[
+        "segment",
+        "--cloud",
+        &cp,
+        "--out",
+        "{dir}",
+        "--seed",
+        &job_seed(shared),
+        "--config",
+        "{dir}/segment_config.json",
+        "--pose-config",
+        "{dir}/pose_config.json",
+    ]);
+    let seg_key = job.stage(&seg_name, &format!("{cloud_key}|{}|{seg_configs:?}", seg_args.join(" ")), |dir| {
+        scenes::mesh::write_atomic(&dir.join("segment_config.json"), seg_configs.0.as_bytes())?;
+        scenes::mesh::write_atomic(&dir.join("pose_config.json"), seg_configs.1.as_bytes())?;
+        let d = path_arg(dir)?;
+        crate::run_cli(&seg_args.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())
+    })?;
     let seg_dir = job.dir.join(&seg_name);
     let base = format!("methods/{}", method_dir(m));
     let (grasp_cloud, completed_key, completed) = if m == Method::NerfPrior {

@@ -432,8 +432,9 @@ fn npy_grasps_pipeline() {
 
 #[test]
 fn npy_grasps_twin() {
-    let seeds =
-        [1, 3].map(|rows| twin::grasp::npy_bytes(&twin::grasp::Array2 { rows, cols: 17, data: grasp_rows(rows) })).to_vec();
+    let seeds = [1, 3]
+        .map(|rows| pipeline::grasp::npy::encode_f64(&twin::grasp::Array2 { rows, cols: 17, data: grasp_rows(rows) }).unwrap())
+        .to_vec();
     check(Target {
         name: "npy_twin",
         file: Some("grasps.npy"),

@@ -10,7 +10,7 @@
 //! # Files
 //! - `.npy`: graspnetAPI's `(n, 17)` array `[score, width, height, depth, R(9, row-major), t(3),
 //!   object_id]` as written by `GraspGroup.save_npy` (float64) or as float32; little-endian,
-//!   C order. [`read_npy`] / [`write_npy`] implement the NumPy format (versions 1–3) for these.
+//!   C order, read and written with the workspace's one NPY codec (`pipeline::grasp::npy`).
 //! - `.json`: either a bare list of 17-number rows, or an object with a `grasps` list whose
 //!   items carry such a `row` (the pipeline's `grasps.json`).
 use crate::error::{Result, TwinError};
@@ -121,115 +121,22 @@ impl Grasp {
     }
 }
 
-/// A 2-D array of f64 in C (row-major) order.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Array2 {
-    /// Number of rows.
-    pub rows: usize,
-    /// Number of columns.
-    pub cols: usize,
-    /// `rows × cols` values, row-major.
-    pub data: Vec<f64>,
-}
+pub use pipeline::grasp::npy::Array2;
 
-impl Array2 {
-    /// Row `i`.
-    pub fn row(&self, i: usize) -> &[f64] {
-        &self.data[i * self.cols..(i + 1) * self.cols]
-    }
-}
-
-/// Reads a 2-D little-endian `<f8` or `<f4` C-order `.npy` file (NumPy format 1.0–3.0).
+/// Reads a 2-D little-endian `<f8` or `<f4` C-order `.npy` file (NumPy format 1.0–3.0) with the
+/// workspace's one NPY codec (`pipeline::grasp::npy`).
 pub fn read_npy(path: &Path) -> Result<Array2> {
     let bytes = std::fs::read(path).map_err(|e| TwinError::io(path, e))?;
-    parse_npy(&bytes).map_err(|m| TwinError::parse(path, m))
+    pipeline::grasp::npy::decode(&bytes, path).map_err(|e| match e {
+        pipeline::PipelineError::Parse { message, .. } => TwinError::parse(path, message),
+        other => TwinError::parse(path, other.to_string()),
+    })
 }
 
-/// Parses the bytes of an `.npy` file (see [`read_npy`]); the error says what is wrong.
-pub fn parse_npy(bytes: &[u8]) -> std::result::Result<Array2, String> {
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err("not a NumPy .npy file (bad magic)".into());
-    }
-    let major = bytes[6];
-    let (header_len, start) = match major {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 => {
-            if bytes.len() < 12 {
-                return Err("truncated header".into());
-            }
-            (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
-        }
-        v => return Err(format!("unsupported .npy format version {v}")),
-    };
-    let header = bytes.get(start..start + header_len).ok_or("truncated header")?;
-    let header = std::str::from_utf8(header).map_err(|_| "header is not text")?;
-    let field = |key: &str| -> std::result::Result<&str, String> {
-        let k = header.find(&format!("'{key}'")).ok_or(format!("header has no '{key}'"))?;
-        let rest = &header[k + key.len() + 2..];
-        let colon = rest.find(':').ok_or(format!("header field '{key}' has no value"))?;
-        Ok(rest[colon + 1..].trim_start())
-    };
-    let descr = field("descr")?;
-    let elem = if descr.starts_with("'<f8'") {
-        8
-    } else if descr.starts_with("'<f4'") {
-        4
-    } else {
-        let end = descr.find(',').unwrap_or(descr.len());
-        return Err(format!("dtype {} is not supported (need little-endian float64 '<f8' or float32 '<f4')", &descr[..end]));
-    };
-    if !field("fortran_order")?.starts_with("False") {
-        return Err("Fortran-order arrays are not supported (save with C order)".into());
-    }
-    let shape = field("shape")?;
-    let shape = shape.strip_prefix('(').and_then(|s| s.find(')').map(|end| &s[..end])).ok_or_else(|| {
-        format!("malformed shape `{}` (expected `(rows, cols)`)", shape.split('}').next().unwrap_or(shape).trim())
-    })?;
-    let dims: Vec<usize> = shape
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| format!("malformed shape entry `{s}`")))
-        .collect::<std::result::Result<_, _>>()?;
-    let (rows, cols) = match dims.as_slice() {
-        [r, c] => (*r, *c),
-        [c] if *c == 0 => (0, GRASP_ROW_LEN),
-        _ => return Err(format!("array has shape {dims:?}, expected 2 dimensions (n, {GRASP_ROW_LEN})")),
-    };
-    let body = &bytes[start + header_len..];
-    let needed = rows.checked_mul(cols).and_then(|n| n.checked_mul(elem)).ok_or("shape overflows")?;
-    if body.len() != needed {
-        return Err(format!("data holds {} bytes, the shape ({rows}, {cols}) needs {needed}", body.len()));
-    }
-    let data = if elem == 8 {
-        body.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8-byte chunk"))).collect()
-    } else {
-        body.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4-byte chunk")) as f64).collect()
-    };
-    Ok(Array2 { rows, cols, data })
-}
-
-/// The bytes of a float64 `.npy` file (format 1.0) holding `array`.
-pub fn npy_bytes(array: &Array2) -> Vec<u8> {
-    let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}", array.rows, array.cols);
-    // Pad so that the data starts on a 64-byte boundary, header ending in '\n'.
-    while (10 + header.len() + 1) % 64 != 0 {
-        header.push(' ');
-    }
-    header.push('\n');
-    let mut out = Vec::with_capacity(10 + header.len() + 8 * array.data.len());
-    out.extend_from_slice(b"\x93NUMPY\x01\x00");
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    for v in &array.data {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out
-}
-
-/// Writes `array` as a float64 `.npy` file (temporary name + rename).
+/// Writes `array` as a float64 `.npy` file (format 1.0; temporary name + rename).
 pub fn write_npy(path: &Path, array: &Array2) -> Result<()> {
-    Ok(scenes::mesh::write_atomic(path, &npy_bytes(array))?)
+    let bytes = pipeline::grasp::npy::encode_f64(array).map_err(|e| TwinError::invalid("npy array", e.to_string()))?;
+    Ok(scenes::mesh::write_atomic(path, &bytes)?)
 }
 
 /// Reads grasps from a `.npy` or `.json` file (by extension, see the module notes).
@@ -238,7 +145,7 @@ pub fn read_grasps(path: &Path) -> Result<Vec<Grasp>> {
     let rows: Vec<Vec<f64>> = match ext.as_str() {
         "npy" => {
             let a = read_npy(path)?;
-            if a.cols != GRASP_ROW_LEN {
+            if a.rows > 0 && a.cols != GRASP_ROW_LEN {
                 return Err(TwinError::parse(path, format!("array has {} columns, expected {GRASP_ROW_LEN}", a.cols)));
             }
             (0..a.rows).map(|i| a.row(i).to_vec()).collect()
@@ -338,7 +245,7 @@ mod tests {
         for v in sample().to_row() {
             f32b.extend_from_slice(&(v as f32).to_le_bytes());
         }
-        let a = parse_npy(&f32b).unwrap();
+        let a = pipeline::grasp::npy::decode(&f32b, Path::new("f32.npy")).unwrap();
         assert_eq!((a.rows, a.cols), (1, 17));
         assert!((a.data[1] - 0.06).abs() < 1e-7);
         std::fs::remove_dir_all(dir).ok();
@@ -349,7 +256,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("twin-badg-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let cases: [(&str, &[u8], &str); 7] = [
-            ("a.npy", b"hello", "bad magic"),
+            ("a.npy", b"hello", "not an NPY file"),
             ("b.json", b"[[1, 2, 3]]", "has 3 columns"),
             ("c.json", b"{\"grasps\": 4}", "grasps"),
             ("d.json", b"[[0, 0.05, 0.02, 0.02, 2, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1]]", "not a rotation"),
@@ -376,7 +283,7 @@ mod tests {
             let mut b = b"\x93NUMPY\x01\x00".to_vec();
             b.extend_from_slice(&(header.len() as u16).to_le_bytes());
             b.extend_from_slice(header.as_bytes());
-            let e = parse_npy(&b).unwrap_err();
+            let e = pipeline::grasp::npy::decode(&b, Path::new("s.npy")).unwrap_err().to_string();
             assert!(e.contains("shape"), "{shape}: {e}");
         }
     }

@@ -84,7 +84,7 @@ pub fn write_prediction(dir: &Path, prediction: &GraspPrediction) -> Result<()> 
 /// the column count and each rotation (see [`Grasp::from_row`]).
 pub fn read_grasps_npy(path: &Path) -> Result<Vec<Grasp>> {
     let a = read_npy(path)?;
-    if a.cols != GRASP_ARRAY_LEN {
+    if a.rows > 0 && a.cols != GRASP_ARRAY_LEN {
         return Err(PipelineError::Parse {
             path: path.into(),
             message: format!("{} columns, expected {GRASP_ARRAY_LEN}", a.cols),

@@ -98,8 +98,8 @@ use serde::{Deserialize, Serialize};
 /// | `min_points_between` | 10 | fewer object points between the fingers: empty |
 /// | `collision_tolerance` | 0 | scene points allowed inside the gripper |
 /// | `contact_band` | 0.002 | depth of the contact patch along the closing axis |
-/// | `contact_radius` | 0.004 | points this near the fingertip line are on it (a 3 mm voxel cloud puts about three there) |
-/// | `min_tip_distance` | 0.005 | contacts nearer the fingertips than this are tip-edge contacts, ranked last |
+/// | `contact_radius` | 0.004 | points this near the fingertip line are on it (a 3 mm voxel cloud puts about five where the line crosses a surface) |
+/// | `min_tip_distance` | 0.005 | pad contacts nearer the fingertips than this are tip-edge contacts, ranked last |
 /// | `mu_grid` | 0.1 … 1.0 | friction grid (GraspNet-1Billion) |
 /// | `nms_translation`, `nms_rotation` | 0.03, 30° | graspnetAPI NMS |
 /// | `top_k` | 50 | grasps kept per object after NMS |
@@ -131,8 +131,8 @@ pub struct GraspConfig {
     pub contact_band: f32,
     /// Distance from the fingertip line within which cloud points lie on it, m.
     pub contact_radius: f32,
-    /// Grasps with a contact nearer the fingertips than this (along the approach, m) hold the
-    /// object with the pads' tip edges: they rank after every grasp held on the pad faces.
+    /// Grasps with a pad contact nearer the fingertips than this (along the approach, m) hold
+    /// the object with the pads' tip edges: they rank after every grasp held on the pad faces.
     pub min_tip_distance: f32,
     /// Friction coefficients tested, ascending.
     pub mu_grid: Vec<f32>,

@@ -9,7 +9,9 @@
 //!
 //! We write `<f8` (float64): graspnetAPI builds its arrays as `np.float64` (`GraspGroup()` starts
 //! from `np.zeros((0, 17), dtype=np.float64)`), so a float64 file behaves exactly like one it saved
-//! itself. The reader accepts `<f8` and `<f4`, versions 1.0, 2.0 and 3.0 (u32 header length).
+//! itself. The reader accepts `<f8` and `<f4`, versions 1.0, 2.0 and 3.0 (u32 header length), and
+//! reads the 1-D shape `(0,)` (`np.save` of an empty list) as no rows. This is the one NPY codec of
+//! the workspace: the twin reads and writes its grasp files with it too.
 use crate::error::{PipelineError, Result};
 use std::path::Path;
 
@@ -94,16 +96,20 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<Array2> {
         return Err(bad("Fortran-order arrays are not supported".into()));
     }
     let shape = field("shape")?;
-    let close = shape.find(')').ok_or_else(|| bad("malformed shape".into()))?;
-    let dims: Vec<usize> = shape[..close]
-        .trim_start_matches('(')
+    let inner = shape.strip_prefix('(').and_then(|s| s.find(')').map(|end| &s[..end])).ok_or_else(|| {
+        bad(format!("malformed shape `{}` (expected `(rows, cols)`)", shape.split('}').next().unwrap_or(shape).trim()))
+    })?;
+    let dims: Vec<usize> = inner
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(|s| s.parse::<usize>().map_err(|_| bad(format!("bad shape entry `{s}`"))))
         .collect::<Result<_>>()?;
-    let [rows, cols] = dims[..] else {
-        return Err(bad(format!("array has {} dimensions, expected 2", dims.len())));
+    let (rows, cols) = match dims[..] {
+        [rows, cols] => (rows, cols),
+        // `np.save` of an empty list: no rows.
+        [0] => (0, 0),
+        _ => return Err(bad(format!("array has shape {dims:?}, expected 2 dimensions (rows, cols)"))),
     };
     let n = rows.checked_mul(cols).ok_or_else(|| bad("shape overflows".into()))?;
     let body = &bytes[start + header_len..];
@@ -158,6 +164,19 @@ mod tests {
         assert_eq!(back, a);
         let e = Array2 { rows: 0, cols: 17, data: vec![] };
         assert_eq!(decode(&encode_f64(&e).unwrap(), Path::new("mem")).unwrap(), e);
+        // `np.save(path, np.array([]))` writes the 1-D shape (0,): no rows. Other 1-D shapes and a
+        // shape without its parentheses are errors.
+        let with_shape = |shape: &str| {
+            let h = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': {shape}, }}\n");
+            let mut b = b"\x93NUMPY\x01\x00".to_vec();
+            b.extend_from_slice(&(h.len() as u16).to_le_bytes());
+            b.extend_from_slice(h.as_bytes());
+            decode(&b, Path::new("mem"))
+        };
+        assert_eq!(with_shape("(0,)").unwrap().rows, 0);
+        for bad in ["(3,)", "3, 17)", ")3, 17)"] {
+            assert!(with_shape(bad).unwrap_err().to_string().contains("shape"), "{bad}");
+        }
     }
 
     #[test]

@@ -61,7 +61,7 @@ impl RigidPose {
 
 /// Parameters of the pose estimation (lengths in m).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PoseConfig {
     /// Standard height of the shape prior, m (default 0.1): `α = h_std / d_max`.
     pub h_std: f32,
