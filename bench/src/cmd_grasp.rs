@@ -158,11 +158,7 @@ fn has_segmentation_ids(dir: &Path) -> anyhow::Result<bool> {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut config: GraspConfig = match &args.config {
-        Some(p) => serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-            .with_context(|| format!("parsing {}", p.display()))?,
-        None => GraspConfig::default(),
-    };
+    let mut config: GraspConfig = args.config.as_deref().map(crate::driver::read_json).transpose()?.unwrap_or_default();
     if let Some(s) = args.seeds_per_object {
         config.seeds_per_object = s;
     }

@@ -4,6 +4,7 @@
 //! any input colours, cloud frame, m), `desk.ply` (the desk plane's inliers) and
 //! `segmentation.json` (plane, segments with features, poses with classes, yaws and scales,
 //! dropped clusters, stage timings, the configuration, and a statement of every frame).
+use crate::driver::read_json;
 use anyhow::Context;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::pose::{PoseConfig, estimate_pose};
@@ -40,21 +41,14 @@ pub struct Args {
     pose_config: Option<PathBuf>,
 }
 
-/// Reads a JSON config file into `T`; no file: `T::default()`.
-fn read_config<T: serde::de::DeserializeOwned + Default>(path: Option<&PathBuf>) -> anyhow::Result<T> {
-    let Some(path) = path else { return Ok(T::default()) };
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cloud = read_ply(&args.cloud)?;
     let read_s = t0.elapsed().as_secs_f64();
-    let mut config: SegmentConfig = read_config(args.config.as_ref())?;
+    let mut config: SegmentConfig = args.config.as_deref().map(read_json).transpose()?.unwrap_or_default();
     config.plane.seed = args.seed;
-    let mut pose_config: PoseConfig = read_config(args.pose_config.as_ref())?;
+    let mut pose_config: PoseConfig = args.pose_config.as_deref().map(read_json).transpose()?.unwrap_or_default();
     if let Some(h) = args.h_std {
         pose_config.h_std = h;
     }
