@@ -3,29 +3,37 @@
 //! ```text
 //! cargo run --release -p renderer --example bench -- default [VIEWS] [SPP]   # default scene, panoramic rig, 320×240
 //! cargo run --release -p renderer --example bench -- tumbler [SPP]           # Mitsuba-like reference scene
+//! cargo run --release -p renderer --example bench -- shadows default|tumbler [SPP]  # glass-shadow bias
 //! ```
 //! The reference scene is a hollow glass tumbler on a checkered desk, one area light and the sky
 //! environment, 320×240, 64 spp, max depth 16 (the issue's Mitsuba 3 comparison).
 //! Prints rays per second (camera + continuation + shadow rays), per thread, and camera samples
 //! per second, with the thread count (set RAYON_NUM_THREADS to change it). With `GG_PNG_DIR` set,
 //! each view's sRGB image is also written there as `<which>_<camera>.png`.
+//!
+//! `shadows` measures the bias of the default transparent glass shadows against exact caustics on
+//! the first view of a scene (default: 1024 spp): the glass-shadow region is the desk pixels where
+//! the glass takes at least 10 % of the light (a transparent render against one without the glass,
+//! both at 512 spp with their own seeds), and the means of two renders per mode over that region are compared
+//! per RGB channel, with their standard errors and each mode's per-pixel noise at that spp.
 use glam::Vec3;
 use renderer::render::{RenderOptions, camera_key, render_view};
-use renderer::{RenderScene, integrator::RayCounts};
+use renderer::{CausticMode, RenderScene, integrator::RayCounts};
 use scenes::glassware::CylindricalCup;
 use scenes::{AreaLight, Camera, Glassware, Material, Pose, Rig, SceneObject, SceneSpec, Shape, Texture};
 use std::time::Instant;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let which = args.first().map(String::as_str).unwrap_or("default");
+type Bench = (scenes::ResolvedScene, Vec<Camera>, u32, u32);
+
+/// The benchmark scene `which` with its cameras, spp and max depth (`args` after the scene name).
+fn bench_scene(which: &str, args: &[String]) -> Result<Bench, Box<dyn std::error::Error>> {
     let num = |i: usize, d: u32| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
-    let (resolved, cameras, spp, max_depth) = match which {
+    Ok(match which {
         "default" => {
             let r = SceneSpec::load("default")?.resolve()?;
             let rig = r.rig("panoramic").ok_or("no panoramic rig")?.clone();
-            let views = num(1, 4) as usize;
-            let spp = num(2, r.render.spp);
+            let views = num(0, 4) as usize;
+            let spp = num(1, r.render.spp);
             let cams = rig.cameras.into_iter().take(views).collect::<Vec<_>>();
             let depth = r.render.max_depth;
             (r, cams, spp, depth)
@@ -51,10 +59,79 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.lights = vec![AreaLight::facing_down(Vec3::new(0.1, -0.1, 0.8), 0.3, 0.3, [12.0; 3])];
             let cam = Camera::look_at("ref", 320, 240, 0.7, Vec3::new(0.0, -0.35, 0.22), Vec3::new(0.0, 0.0, 0.05));
             r.rigs = vec![Rig { name: "ref".into(), cameras: vec![cam.clone()] }];
-            (r, vec![cam], num(1, 64), 16)
+            (r, vec![cam], num(0, 64), 16)
         }
-        other => return Err(format!("unknown benchmark `{other}` (default | tumbler)").into()),
+        other => return Err(format!("unknown benchmark `{other}` (default | tumbler | shadows default|tumbler)").into()),
+    })
+}
+
+/// Samples per pixel of the two renders that select the glass-shadow region (the same region at
+/// any compared spp).
+const REGION_SPP: u32 = 512;
+
+/// Transparent-shadow bias against exact caustics over the glass-shadow region (module doc).
+fn shadow_bias(which: &str, spp: u32) -> Result<(), Box<dyn std::error::Error>> {
+    let (resolved, cameras, _, max_depth) = bench_scene(which, &["1".into()])?;
+    let cam = &cameras[0];
+    let mut bare = resolved.clone();
+    bare.objects.retain(|o| !o.material.is_transparent());
+    let render_at = |r: &scenes::ResolvedScene,
+                     caustics: CausticMode,
+                     seed: u64,
+                     spp: u32|
+     -> Result<Vec<Vec3>, Box<dyn std::error::Error>> {
+        let scene = RenderScene::from_resolved(r)?;
+        let mut o = RenderOptions::from_settings(&r.render, seed);
+        (o.spp, o.max_depth, o.caustics, o.clamp) = (spp, max_depth, caustics, 0.0);
+        Ok(render_view(&scene, cam, camera_key("shadows", &cam.name), &o).0.rgb)
     };
+    let t0 = Instant::now();
+    let lum = |v: Vec3| 0.2126 * v.x + 0.7152 * v.y + 0.0722 * v.z;
+    let render = |r: &scenes::ResolvedScene, caustics: CausticMode, seed: u64| render_at(r, caustics, seed, spp);
+    let without = render_at(&bare, CausticMode::Transparent, 1, REGION_SPP)?;
+    let shaded = render_at(&resolved, CausticMode::Transparent, 2, REGION_SPP)?;
+    let scene = RenderScene::from_resolved(&resolved)?;
+    let mut o = RenderOptions::from_settings(&resolved.render, 0);
+    o.spp = 1;
+    let mask = render_view(&scene, cam, 0, &o).0.mask;
+    let region: Vec<usize> =
+        (0..mask.len()).filter(|&i| mask[i] == 0 && lum(without[i]) > 0.0 && lum(shaded[i]) < 0.9 * lum(without[i])).collect();
+    if region.is_empty() {
+        return Err(format!("{which}: no desk pixel is shaded by glass in view {}", cam.name).into());
+    }
+    let mean = |img: &[Vec3]| region.iter().map(|&i| img[i]).sum::<Vec3>() / region.len() as f32;
+    // The mean of two renders per mode over the region, its standard error, and the relative RMS
+    // noise of one render's pixel (from the per-pixel differences of the two).
+    let stats = |mode: CausticMode, seeds: [u64; 2]| -> Result<(Vec3, Vec3, f32), Box<dyn std::error::Error>> {
+        let [a, b] = seeds.map(|s| render(&resolved, mode, s));
+        let (a, b) = (a?, b?);
+        let n = region.len() as f32;
+        let m = 0.5 * (mean(&a) + mean(&b));
+        let var = region.iter().map(|&i| (a[i] - b[i]) * (a[i] - b[i]) / 2.0).sum::<Vec3>() / n;
+        Ok((m, (var / (2.0 * n)).powf(0.5), (lum(var) / lum(m * m)).sqrt()))
+    };
+    let (e, se, noise_e) = stats(CausticMode::Exact, [3, 4])?;
+    let (t, st, noise_t) = stats(CausticMode::Transparent, [5, 6])?;
+    println!(
+        "{which} view {}: {} glass-shadow pixels at {spp} spp ({:.0} s): exact {e:.4} ± {se:.4}, transparent {t:.4} ± {st:.4}, \
+         relative {:+.4}; pixel noise (relative RMS) exact {noise_e:.3}, transparent {noise_t:.3}",
+        cam.name,
+        region.len(),
+        t0.elapsed().as_secs_f64(),
+        (t - e) / e
+    );
+    Ok(())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let which = args.first().map(String::as_str).unwrap_or("default");
+    if which == "shadows" {
+        let scene = args.get(1).map(String::as_str).unwrap_or("default");
+        let spp = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
+        return shadow_bias(scene, spp);
+    }
+    let (resolved, cameras, spp, max_depth) = bench_scene(which, args.get(1..).unwrap_or(&[]))?;
     let t0 = Instant::now();
     let scene = RenderScene::from_resolved(&resolved)?;
     let prep = t0.elapsed().as_secs_f64();

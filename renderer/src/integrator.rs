@@ -75,10 +75,12 @@ pub enum CausticMode {
     /// Physically exact: shadow rays are blocked by glass; light through glass arrives only along
     /// BSDF-sampled specular chains (true caustics, but noisy at low spp).
     Exact,
-    /// Shadow rays pass straight through glass, attenuated by the Fresnel transmittance of every
-    /// dielectric surface crossed, and area lights reached by a specular chain after a diffuse or
-    /// glossy vertex are not counted again (no double counting). Gives clean, slightly biased
-    /// soft "glass shadows" instead of focused caustics. Environment light is unaffected.
+    /// Shadow rays pass straight through glass as through a slab: 1 − F at every real interface
+    /// (relative IOR ≥ 1, the segment's incidence angle) and RGB Beer–Lambert inside each medium.
+    /// Area lights reached by a purely refracting specular chain after a diffuse or glossy vertex
+    /// are not counted again (the shadow ray stands for them); chains with a reflection still
+    /// count. Gives clean, slightly biased soft tinted "glass shadows" instead of focused
+    /// caustics. Environment light is unaffected.
     Transparent,
 }
 
@@ -95,6 +97,9 @@ pub fn radiance(
 ) -> Vec3 {
     let transparent = caustics == CausticMode::Transparent;
     let mut had_rough = false;
+    // The specular chain since the last rough vertex reflected at least once: no shadow ray
+    // stands for it, so in transparent mode it still counts when it reaches a light.
+    let mut chain_reflected = false;
     let mut l = Vec3::ZERO;
     let mut beta = Vec3::ONE;
     let mut stack = MediumStack::new();
@@ -115,7 +120,7 @@ pub fn radiance(
         if !scene.lights.is_empty()
             && let Some(lh) = scene.intersect_lights(o, d, tmax)
         {
-            if lh.radiance != Vec3::ZERO && !(transparent && specular && had_rough) {
+            if lh.radiance != Vec3::ZERO && !(transparent && specular && had_rough && !chain_reflected) {
                 let w = if specular {
                     1.0
                 } else {
@@ -155,7 +160,10 @@ pub fn radiance(
                             let k = n1 / n2;
                             beta *= k * k;
                         }
-                        _ => d = s.reflected,
+                        _ => {
+                            d = s.reflected;
+                            chain_reflected = true;
+                        }
                     }
                     o = offset_origin(h.p, h.p_err, h.ng, d);
                     skip = h.prim;
@@ -195,15 +203,17 @@ pub fn radiance(
                             counts.shadow += 1;
                             let tmax = dist * (1.0 - 1e-5);
                             let (vis, through_glass) = if transparent {
-                                shadow_transmittance(scene, so, wi, tmax, h.prim, counts)
+                                shadow_transmittance(scene, &stack, so, wi, tmax, h.prim, counts)
+                            } else if scene.geometry.unoccluded(so, wi, tmax, h.prim) {
+                                (stack.transmittance(tmax), false)
                             } else {
-                                (if scene.geometry.unoccluded(so, wi, tmax, h.prim) { 1.0 } else { 0.0 }, false)
+                                (Vec3::ZERO, false)
                             };
-                            if vis > 0.0 {
+                            if vis != Vec3::ZERO {
                                 let pdf_light = p_pick * dist * dist / (cos_l * light.area);
                                 // Through glass only this strategy produces the path: weight 1.
                                 let w = if through_glass { 1.0 } else { power_heuristic(pdf_light, pdf_bsdf) };
-                                l += beta * f_cos * light.radiance * (vis * w / pdf_light);
+                                l += beta * f_cos * light.radiance * vis * (w / pdf_light);
                             }
                         }
                     }
@@ -217,6 +227,7 @@ pub fn radiance(
             pdf_prev = pdf;
             specular = false;
             had_rough = true;
+            chain_reflected = false;
             d = wi;
             o = offset_origin(h.p, h.p_err, ng, d);
             skip = h.prim;
@@ -233,30 +244,78 @@ pub fn radiance(
     l
 }
 
-/// Fresnel transmittance along a shadow segment that passes straight through dielectrics
-/// ([`CausticMode::Transparent`]); 0 when an opaque surface blocks it. Returns the transmittance
-/// and whether any dielectric was crossed. Each crossing counts as a closest-hit ray.
-fn shadow_transmittance(scene: &RenderScene, o: Vec3, d: Vec3, tmax: f32, skip: u32, counts: &mut RayCounts) -> (f32, bool) {
+/// Transmittance (linear RGB) along a shadow segment that passes straight through dielectrics
+/// ([`CausticMode::Transparent`]), times the gain in solid angle that the glass gives the light;
+/// 0 when an opaque surface blocks it. Returns that factor and whether any dielectric interface
+/// was crossed. Each crossing counts as a closest-hit ray.
+///
+/// The straight segment stands for the refracted path through thin glass, each piece of glass
+/// treated as a plane-parallel plate at the segment's incidence θ (a plate shifts a ray but keeps
+/// its direction):
+/// - every real interface transmits 1 − F(θ) with the relative IOR of the denser side over the
+///   lighter (at a plate's exit the bent ray transmits exactly as much as at its entry, Fresnel
+///   being reciprocal, so there is no total internal reflection);
+/// - inside a medium of IOR n, Beer–Lambert acts over the refracted length, longer than the
+///   straight one by cos θ / cos θ_n (sin θ_n = sin θ / n);
+/// - a plate of thickness t brings the light's image closer by the sagittal and tangential image
+///   shifts l_s = t (1 − cos θ / √(n² − sin² θ)) and l_t = t (1 − n² cos³ θ / (n² − sin² θ)^{3/2}),
+///   so a light at distance r subtends r² / ((r − Σl_s)(r − Σl_t)) times its bare solid angle.
+///
+/// `stack` is the media the shading point is inside (empty in air); `tmax` is the distance to the
+/// light sample, m.
+fn shadow_transmittance(
+    scene: &RenderScene,
+    stack: &MediumStack,
+    o: Vec3,
+    d: Vec3,
+    tmax: f32,
+    skip: u32,
+    counts: &mut RayCounts,
+) -> (Vec3, bool) {
     let (mut o, mut skip, mut left) = (o, skip, tmax);
-    let mut t = 1.0f32;
+    let mut stack = stack.clone();
+    let mut t = Vec3::ONE;
     let mut crossed = false;
-    for _ in 0..32 {
-        let Some(h) = scene.geometry.intersect(o, d, left, skip) else { return (t, crossed) };
-        let Some(b) = scene.boundary(h.instance, d.dot(h.ng) < 0.0) else { return (0.0, crossed) };
-        crossed = true;
-        let cos = d.dot(h.ns).abs();
-        let eta = if b.entering { b.ior } else { 1.0 / b.ior };
-        t *= 1.0 - fresnel_dielectric(cos, eta);
-        let no = offset_origin(h.p, h.p_err, h.ng, d);
-        left -= (no - o).dot(d);
-        if left <= 0.0 {
-            return (t, crossed);
+    // Cosine of the incidence at the last real interface (1 before any).
+    let mut cos_i = 1.0f32;
+    let (mut shift_s, mut shift_t) = (0.0f32, 0.0f32);
+    // Beer–Lambert and the image shifts over a straight piece of `length` m in the current medium.
+    let mut through = |stack: &MediumStack, length: f32, cos_i: f32, t: &mut Vec3| {
+        let n = stack.ior();
+        if n <= 1.0 {
+            *t *= stack.transmittance(length);
+            return;
         }
+        let root = (n * n - (1.0 - cos_i * cos_i)).max(1e-6).sqrt();
+        let cos_n = root / n;
+        *t *= stack.transmittance(length * cos_i / cos_n);
+        let thickness = length * cos_i;
+        shift_s += thickness * (1.0 - cos_i / root);
+        shift_t += thickness * (1.0 - n * n * cos_i.powi(3) / root.powi(3));
+    };
+    for _ in 0..32 {
+        let Some(h) = scene.geometry.intersect(o, d, left, skip) else {
+            through(&stack, left, cos_i, &mut t);
+            let (rs, rt) = (tmax - shift_s, tmax - shift_t);
+            let gain = if rs > 0.0 && rt > 0.0 { tmax * tmax / (rs * rt) } else { 1.0 };
+            return (t * gain, crossed);
+        };
+        let Some(b) = scene.boundary(h.instance, d.dot(h.ng) < 0.0) else { return (Vec3::ZERO, crossed) };
+        through(&stack, h.t, cos_i, &mut t);
+        if let Crossing::Real { n1, n2 } = stack.classify(&b) {
+            crossed = true;
+            cos_i = d.dot(h.ns).abs().min(1.0);
+            let eta = if n2 >= n1 { n2 / n1 } else { n1 / n2 };
+            t *= 1.0 - fresnel_dielectric(cos_i, eta);
+        }
+        stack.cross(&b);
+        let no = offset_origin(h.p, h.p_err, h.ng, d);
+        left = (left - (no - o).dot(d)).max(0.0);
         o = no;
         skip = h.prim;
         counts.closest += 1;
     }
-    (0.0, crossed)
+    (Vec3::ZERO, crossed)
 }
 
 /// A non-specular reflection lobe at a hit, in world directions.
