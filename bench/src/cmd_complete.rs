@@ -6,13 +6,17 @@
 //! normals, the cloud's frame, m) and `completion.json` (per object: class, d_max, α, code,
 //! residual, point counts, seconds, or why it was skipped). With `--cloud <scene.ply>` it also
 //! writes `scene.ply`: the scene cloud with each completed object's partial points replaced by
-//! its completed surface (points matched by exact position; colours follow the scene).
+//! its completed surface (the segment's point indices in the segmented cloud, which `--cloud`
+//! must be; colours follow the scene).
 use anyhow::{Context, bail};
 use pipeline::PointCloud;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
-use pipeline::complete::{CompletionConfig, Observation, Prior, complete, substitute};
+use pipeline::complete::{
+    CompletedObject, CompletionConfig, CompletionEntry, CompletionFile, Observation, Prior, complete, substitute,
+};
+use pipeline::segment::{PoseEstimate, SegmentationFile};
+use pipeline::stage_file::StageFile;
 use scenes::Pose;
-use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -40,18 +44,6 @@ pub struct Args {
     iterations: usize,
 }
 
-fn floats<const N: usize>(v: &serde_json::Value, what: &str) -> anyhow::Result<[f32; N]> {
-    let arr = v.as_array().with_context(|| format!("{what} is not an array"))?;
-    if arr.len() != N {
-        bail!("{what} has {} values, expected {N}", arr.len());
-    }
-    let mut out = [0.0f32; N];
-    for (o, x) in out.iter_mut().zip(arr) {
-        *o = x.as_f64().with_context(|| format!("{what} holds a non-number"))? as f32;
-    }
-    Ok(out)
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     // Checked before any completion: a misspelt class would skip every object without a word.
@@ -62,82 +54,105 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.iterations == 0 {
         bail!("invalid value for `--iterations`: 0 (must be at least 1)");
     }
-    pipeline::cloud::ply::check_output_folder(&args.out)?;
-    let prior = Prior::load(&args.prior)?;
-    let seg_path = args.segments.join("segmentation.json");
-    let text = std::fs::read_to_string(&seg_path).with_context(|| format!("reading {}", seg_path.display()))?;
-    let seg: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", seg_path.display()))?;
-    let segments = seg["segments"].as_array().with_context(|| format!("{}: no segments array", seg_path.display()))?;
-    let poses = seg["poses"].as_array().with_context(|| format!("{}: no poses array", seg_path.display()))?;
-    let cfg = CompletionConfig { iterations: args.iterations, ..Default::default() };
+    let seg = SegmentationFile::read_from(&args.segments)?;
+    let seg_path = SegmentationFile::path_in(&args.segments);
     let scene = match &args.cloud {
-        Some(p) => Some(read_ply(p)?),
+        Some(p) => {
+            let scene = read_ply(p)?;
+            if scene.len() != seg.input_points {
+                bail!(
+                    "{}: {} points, but {} segmented a cloud of {} ({}): give --cloud the cloud that was segmented",
+                    p.display(),
+                    scene.len(),
+                    seg_path.display(),
+                    seg.input_points,
+                    seg.input
+                );
+            }
+            Some(scene)
+        }
         None => None,
     };
+    pipeline::cloud::ply::check_output_folder(&args.out)?;
+    let prior = Prior::load(&args.prior)?;
+    let cfg = CompletionConfig { iterations: args.iterations, ..Default::default() };
     let mut scene_out = scene.clone();
+    // Scene points removed so far (indices of the input cloud), to map later segments' indices
+    // into the cloud that has earlier completions substituted.
+    let mut removed = vec![false; seg.input_points];
     let mut report = Vec::new();
-    for pose in poses {
-        let id = pose["segment"].as_u64().with_context(|| format!("{}: a pose without a segment id", seg_path.display()))?;
+    for estimate in &seg.poses {
+        let id = estimate.segment();
         let where_ = format!("{} segment {id}", seg_path.display());
-        if let Some(e) = pose.get("error") {
-            report.push(serde_json::json!({ "segment": id, "skipped": format!("no pose: {e}") }));
+        let pose = match estimate {
+            PoseEstimate::Failed { error, .. } => {
+                report.push(CompletionEntry::Skipped { segment: id, class: None, skipped: format!("no pose: {error}") });
+                continue;
+            }
+            PoseEstimate::Estimated(p) => p,
+        };
+        if !args.classes.iter().any(|c| c == pose.class.name()) {
+            report.push(CompletionEntry::Skipped { segment: id, class: Some(pose.class), skipped: "class not completed".into() });
             continue;
         }
-        let class = pose["class"]["class"].as_str().unwrap_or("unknown").to_string();
-        if !args.classes.contains(&class) {
-            report.push(serde_json::json!({ "segment": id, "class": class, "skipped": "class not completed" }));
-            continue;
-        }
-        let entry =
-            segments.iter().find(|s| s["id"].as_u64() == Some(id)).with_context(|| format!("{where_}: no segment entry"))?;
-        let ply = args.segments.join(entry["ply"].as_str().with_context(|| format!("{where_}: no ply path"))?);
-        let cloud = read_ply(&ply)?;
-        let r = floats::<4>(&pose["cloud_from_object"]["rotation"], &format!("{where_}: cloud_from_object.rotation"))?;
-        let t = floats::<3>(&pose["cloud_from_object"]["translation"], &format!("{where_}: cloud_from_object.translation"))?;
-        let d_max = pose["height"].as_f64().with_context(|| format!("{where_}: no height"))? as f32;
-        let world_from_object = Pose::new(glam::Quat::from_array(r), glam::Vec3::from_array(t));
-        let obs = Observation { cloud: PointCloud::from_points(cloud.points.clone()), world_from_object, d_max };
+        let entry = seg.segments.iter().find(|s| s.id == id).with_context(|| format!("{where_}: no segment entry"))?;
+        let cloud = read_ply(&args.segments.join(&entry.ply))?;
+        let obs = Observation {
+            cloud: PointCloud::from_points(cloud.points.clone()),
+            world_from_object: Pose::new(pose.cloud_from_object.rotation, pose.cloud_from_object.translation),
+            d_max: pose.height,
+        };
         let t0 = Instant::now();
         let done = complete(&prior, &obs, &cfg).with_context(|| format!("completing {where_}"))?;
         let seconds = t0.elapsed().as_secs_f64();
         let name = format!("objects/object_{id:02}.ply");
         write_ply(&args.out.join(&name), &done.cloud, PlyEncoding::BinaryLittleEndian)?;
-        eprintln!("segment {id} ({class}): {} → {} points in {seconds:.2} s", cloud.len(), done.cloud.len());
-        if let (Some(scene), Some(out)) = (&scene, &mut scene_out) {
-            // The segment's points are copies of scene points: match them by bit pattern.
-            let key = |p: &glam::Vec3| p.to_array().map(f32::to_bits);
-            let wanted: HashMap<[u32; 3], ()> = cloud.points.iter().map(|p| (key(p), ())).collect();
-            let current = out.clone();
-            let indices: Vec<usize> = (0..current.len()).filter(|&i| wanted.contains_key(&key(&current.points[i]))).collect();
-            if indices.is_empty() && !scene.is_empty() {
-                eprintln!("warning: segment {id}: none of its points are in the scene cloud; appending the completion only");
+        eprintln!("segment {id} ({}): {} → {} points in {seconds:.2} s", pose.class.name(), cloud.len(), done.cloud.len());
+        if let Some(out) = &mut scene_out {
+            if let Some(&bad) = entry.indices.iter().find(|&&i| i >= removed.len() || removed[i]) {
+                bail!("{where_}: point index {bad} is outside the segmented cloud or in another segment");
             }
-            *out = substitute(&current, &indices, &done.cloud)?;
+            // The kept points stay in order and completions are appended, so an input index i
+            // sits at i minus the removed indices below it.
+            let mut below = 0usize;
+            let shift: Vec<usize> = removed
+                .iter()
+                .map(|&r| {
+                    let s = below;
+                    below += usize::from(r);
+                    s
+                })
+                .collect();
+            let indices: Vec<usize> = entry.indices.iter().map(|&i| i - shift[i]).collect();
+            *out = substitute(out, &indices, &done.cloud)?;
+            for &i in &entry.indices {
+                removed[i] = true;
+            }
         }
-        report.push(serde_json::json!({
-            "segment": id,
-            "class": class,
-            "ply": name,
-            "partial_points": cloud.len(),
-            "completed_points": done.cloud.len(),
-            "d_max": d_max,
-            "alpha": done.alpha,
-            "residual_m": done.residual,
-            "code": done.code,
-            "seconds": seconds,
+        report.push(CompletionEntry::Completed(CompletedObject {
+            segment: id,
+            class: pose.class,
+            ply: name,
+            partial_points: cloud.len(),
+            completed_points: done.cloud.len(),
+            d_max: pose.height,
+            alpha: done.alpha,
+            residual_m: done.residual,
+            code: done.code,
+            seconds,
         }));
     }
     if let Some(out) = &scene_out {
         write_ply(&args.out.join("scene.ply"), out, PlyEncoding::BinaryLittleEndian)?;
     }
-    let doc = serde_json::json!({
-        "format_version": 1,
-        "segments": args.segments.display().to_string(),
-        "prior": args.prior.display().to_string(),
-        "frames": { "points": "the segmented cloud's frame (world), metres; normals outward unit vectors" },
-        "completion": cfg,
-        "objects": report,
-    });
-    pipeline::cloud::ply::write_atomic(&args.out.join("completion.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let file = CompletionFile {
+        format_version: CompletionFile::FORMAT_VERSION,
+        segments: args.segments.display().to_string(),
+        prior: args.prior.display().to_string(),
+        frames: CompletionFile::FRAMES.into(),
+        completion: cfg,
+        objects: report,
+    };
+    file.write_to(&args.out)?;
     Ok(())
 }

@@ -24,6 +24,8 @@ use glam::Vec3;
 use pipeline::PointCloud;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::grasp::{GraspConfig, GraspScene, io, predict_with_progress};
+use pipeline::segment::{SegmentIds, SegmentationFile};
+use pipeline::stage_file::StageFile;
 use scenes::ResolvedScene;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -114,46 +116,21 @@ fn key(p: Vec3) -> [u32; 3] {
 }
 
 /// A segmentation folder's object clouds (ids as `segmentation.json` writes them) and its desk
-/// plane (`normal`, `offset`), when it has one.
-type SegmentsAndPlane = (Vec<(u32, PointCloud)>, Option<(Vec3, f32)>);
+/// plane (`normal`, `offset`).
+type SegmentsAndPlane = (Vec<(u32, PointCloud)>, (Vec3, f32));
 
 /// Reads a segmentation folder's `segmentation.json` and the object clouds it lists.
 fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
-    let path = dir.join("segmentation.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let segs =
-        json.get("segments").and_then(|s| s.as_array()).with_context(|| format!("{}: no `segments` array", path.display()))?;
+    let seg = SegmentationFile::read_from(dir)?;
     let mut out = Vec::new();
-    for (i, s) in segs.iter().enumerate() {
-        let id = s
-            .get("id")
-            .and_then(|v| v.as_u64())
-            .with_context(|| format!("{}: segments[{i}] has no integer `id`", path.display()))?;
-        let ply =
-            s.get("ply").and_then(|v| v.as_str()).with_context(|| format!("{}: segments[{i}] has no `ply`", path.display()))?;
-        let id = u32::try_from(id)
+    for s in &seg.segments {
+        let id = u32::try_from(s.id)
             .ok()
             .filter(|&id| id != pipeline::grasp::BACKGROUND)
-            .with_context(|| format!("{}: segments[{i}] id {id} out of range", path.display()))?;
-        out.push((id, read_ply(&dir.join(ply))?));
+            .with_context(|| format!("{}: segment id {} out of range", SegmentationFile::path_in(dir).display(), s.id))?;
+        out.push((id, read_ply(&dir.join(&s.ply))?));
     }
-    let Some(plane) = json.get("plane").filter(|p| !p.is_null()) else { return Ok((out, None)) };
-    let normal: [f32; 3] = serde_json::from_value(plane["normal"].clone())
-        .with_context(|| format!("{}: plane.normal is not three numbers", path.display()))?;
-    let offset: f32 = serde_json::from_value(plane["offset"].clone())
-        .with_context(|| format!("{}: plane.offset is not a number", path.display()))?;
-    Ok((out, Some((Vec3::from_array(normal), offset))))
-}
-
-/// Whether `dir` is the output of `glassgrasp segment` (its segment ids are the segmentation's
-/// own, 0, 1, … in discovery order, and it has `poses`), not a folder whose segments were renamed
-/// to a scene's instance ids (the benchmark's `match` stage).
-fn has_segmentation_ids(dir: &Path) -> anyhow::Result<bool> {
-    let path = dir.join("segmentation.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let json: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    Ok(json.get("poses").is_some())
+    Ok((out, (seg.plane.normal, seg.plane.offset)))
 }
 
 /// Runs the subcommand.
@@ -194,7 +171,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             // Scored against a scene, segments take the instance ids of the objects they cover,
             // matched as the benchmark's `match` stage does (into `<out>/match/`).
             let dir = match &truth_scene {
-                Some(scene) if has_segmentation_ids(dir)? => {
+                Some(scene) if SegmentationFile::read_from(dir)?.ids == SegmentIds::Discovery => {
                     let matched = args.out.join("match");
                     let surfaces = crate::driver::reference_surfaces(scene);
                     crate::driver::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
@@ -203,7 +180,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 _ => dir.clone(),
             };
             let (objects, plane) = read_segments(&dir)?;
-            support = plane;
+            support = Some(plane);
             objects
         } else if !args.objects.is_empty() {
             args.objects.iter().enumerate().map(|(i, p)| Ok((i as u32, read_ply(p)?))).collect::<anyhow::Result<Vec<_>>>()?
@@ -310,16 +287,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
         }
         println!("scene AP@{} {:.3}; truth evaluation {:.3} s", eval.scene_ap.top_k, eval.scene_ap.ap, eval_s);
-        let report = serde_json::json!({
-            "format_version": 1,
-            "truth": truth,
-            "timings_s": { "read": read_s, "predict": predict_s, "evaluate": eval_s },
-            "candidates": candidates,
-            "threads": rayon::current_num_threads(),
-            "config": config,
-            "evaluation": eval,
-        });
-        pipeline::cloud::ply::write_atomic(&args.out.join("grasp_eval.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+        let report = grasp_eval::GraspEvalFile {
+            format_version: grasp_eval::GraspEvalFile::FORMAT_VERSION,
+            truth: truth.clone(),
+            timings_s: grasp_eval::GraspTimings { read: read_s, predict: predict_s, evaluate: eval_s },
+            candidates,
+            threads: rayon::current_num_threads(),
+            config,
+            evaluation: eval,
+        };
+        report.write_to(&args.out)?;
     }
     println!("wrote {}", args.out.join("grasps.npy").display());
     Ok(())

@@ -3,7 +3,8 @@
 use crate::progress::Progress;
 use anyhow::{Context, bail};
 use pipeline::nerf::{self, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, Trainer, ViewMetrics, checkpoint};
-use serde::Serialize;
+use pipeline::stage_file::StageFile;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -154,50 +155,84 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-#[derive(Serialize)]
-struct EvalPoint {
-    train_seconds: f64,
-    step: u64,
-    views: usize,
-    psnr: f32,
-    ssim: f32,
+/// A held-out evaluation during training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalPoint {
+    /// Training seconds when it was taken.
+    pub train_seconds: f64,
+    /// Training step.
+    pub step: u64,
+    /// Held-out views scored.
+    pub views: usize,
+    /// Mean PSNR, dB.
+    pub psnr: f32,
+    /// Mean SSIM.
+    pub ssim: f32,
 }
 
-#[derive(Serialize)]
-struct TrainReport {
-    data: PathBuf,
-    steps: u64,
-    train_seconds: f64,
-    samples: u64,
-    samples_per_second: f64,
-    share_encoding: f64,
-    share_mlp: f64,
-    share_march: f64,
-    share_composite: f64,
-    share_adam: f64,
-    share_grid: f64,
-    threads: usize,
-    occupancy: f32,
-    eval_at: Vec<EvalPoint>,
-    held_out: Vec<ViewMetrics>,
-    mean_psnr: Option<f32>,
-    mean_ssim: Option<f32>,
+/// `train.json`: what `glassgrasp nerf train` writes beside its checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// [`StageFile::FORMAT_VERSION`].
+    pub format_version: u32,
+    /// The training set's transforms.json.
+    pub data: PathBuf,
+    /// Steps trained.
+    pub steps: u64,
+    /// Training seconds (without evaluations).
+    pub train_seconds: f64,
+    /// Ray samples evaluated.
+    pub samples: u64,
+    /// Samples per training second.
+    pub samples_per_second: f64,
+    /// Share of the training time in the hash encoding.
+    pub share_encoding: f64,
+    /// … in the MLPs.
+    pub share_mlp: f64,
+    /// … in ray marching.
+    pub share_march: f64,
+    /// … in compositing.
+    pub share_composite: f64,
+    /// … in Adam.
+    pub share_adam: f64,
+    /// … in occupancy-grid updates.
+    pub share_grid: f64,
+    /// Threads trained on.
+    pub threads: usize,
+    /// Occupied share of the occupancy grid at the end.
+    pub occupancy: f32,
+    /// Held-out evaluations during training.
+    pub eval_at: Vec<EvalPoint>,
+    /// Final metrics per held-out view.
+    pub held_out: Vec<ViewMetrics>,
+    /// Their mean PSNR, dB.
+    pub mean_psnr: Option<f32>,
+    /// Their mean SSIM.
+    pub mean_ssim: Option<f32>,
     /// Per held-out view with a clean reference: PSNR of the render and of the training-spp image
     /// against it, dB.
-    reference: Vec<ReferenceScore>,
-    mean_psnr_reference: Option<f32>,
-    mean_noise_psnr: Option<f32>,
+    pub reference: Vec<ReferenceScore>,
+    /// Mean PSNR against the clean references, dB.
+    pub mean_psnr_reference: Option<f32>,
+    /// Mean PSNR of the training images against the clean references (their noise), dB.
+    pub mean_noise_psnr: Option<f32>,
+}
+
+impl StageFile for TrainReport {
+    const NAME: &'static str = "train.json";
+    const FORMAT_VERSION: u32 = 1;
 }
 
 /// A held-out view scored against its clean reference.
-#[derive(Serialize)]
-struct ReferenceScore {
-    view: String,
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceScore {
+    /// Camera name.
+    pub view: String,
     /// The NeRF's render against the reference, dB.
-    psnr: f32,
+    pub psnr: f32,
     /// The data set's image (the training sample count) against the reference, dB: the
     /// renderer's noise, the ceiling of any model's PSNR against the data set's images.
-    noise_psnr: f32,
+    pub noise_psnr: f32,
 }
 
 fn score(
@@ -426,6 +461,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     }
     let total = train_s.max(1e-9);
     let report = TrainReport {
+        format_version: TrainReport::FORMAT_VERSION,
         data: a.data.clone(),
         steps: trainer.step,
         train_seconds: train_s,
@@ -458,8 +494,8 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         100.0 * (report.share_composite + report.share_adam + report.share_grid),
         report.mean_psnr.map_or("-".into(), |p| format!("{p:.2} dB"))
     );
-    let path = a.out.join("train.json");
-    pipeline::cloud::ply::write_atomic(&path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    report.write_to(&a.out)?;
+    let path = TrainReport::path_in(&a.out);
     println!("wrote {} and {}", ckpt.display(), path.display());
     Ok(())
 }

@@ -8,7 +8,9 @@ use crate::driver::read_json;
 use anyhow::Context;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::pose::{PoseConfig, estimate_pose};
-use pipeline::segment::{SegmentConfig, segment_scene};
+use pipeline::segment::file::{Frames, SegmentTimings, SegmentationSettings};
+use pipeline::segment::{PoseEstimate, SegmentConfig, SegmentEntry, SegmentIds, SegmentationFile, segment_scene};
+use pipeline::stage_file::StageFile;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -57,60 +59,67 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let seg = segment_scene(&cloud, &config).with_context(|| format!("segmenting {}", args.cloud.display()))?;
     let segment_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let mut poses = Vec::new();
-    for s in &seg.segments {
-        match estimate_pose(s, &seg.plane, &pose_config) {
-            Ok(p) => poses.push(serde_json::to_value(&p)?),
-            Err(e) => poses.push(serde_json::json!({ "segment": s.id, "error": e.to_string() })),
-        }
-    }
+    let poses: Vec<PoseEstimate> = seg
+        .segments
+        .iter()
+        .map(|s| match estimate_pose(s, &seg.plane, &pose_config) {
+            Ok(p) => PoseEstimate::Estimated(p),
+            Err(e) => PoseEstimate::Failed { segment: s.id, error: e.to_string() },
+        })
+        .collect();
     let pose_s = t2.elapsed().as_secs_f64();
     let encoding = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     let mut segments = Vec::new();
     for s in &seg.segments {
         let name = format!("objects/object_{:02}.ply", s.id);
         write_ply(&args.out.join(&name), &s.cloud, encoding)?;
-        segments.push(serde_json::json!({ "id": s.id, "ply": name, "points": s.indices.len(), "features": s.features }));
+        segments.push(SegmentEntry {
+            id: s.id,
+            ply: name,
+            points: s.cloud.len(),
+            indices: s.indices.clone(),
+            features: Some(s.features),
+            source_segment: None,
+            completed: false,
+        });
     }
     write_ply(&args.out.join("desk.ply"), &cloud.select(&seg.desk_indices), encoding)?;
-    let report = serde_json::json!({
-        "format_version": 1,
-        "input": args.cloud.display().to_string(),
-        "input_points": cloud.len(),
-        "frames": {
-            "cloud": "the input cloud's frame; all points, positions and the plane are in it, metres",
-            "desk": "origin at the foot of the perpendicular from the cloud origin onto P_desk, z = plane normal (up, towards the objects), x = cloud x projected onto the plane; footprints and ring centres are desk (x, y), metres",
-            "object": "canonical frame of the shape prior without scale: origin at the base centre on P_desk, z up, x along the handle (key_region) or a polygon vertex (prismatic) or the desk x (revolute, irregular); cloud_from_object maps it to the cloud frame; canonical = alpha * object_from_cloud(p)",
-            "yaw": "radians about the desk normal from the desk x axis, in [0, yaw_period)",
-        },
-        "plane": seg.plane,
-        "segments": segments,
-        "poses": poses,
-        "dropped": seg.dropped,
-        "unassigned_points": seg.unassigned_points,
-        "timings_s": { "read": read_s, "segment": seg.timings, "segment_total": segment_s, "pose": pose_s },
-        "config": { "segment": config, "pose": pose_config },
-    });
-    pipeline::cloud::ply::write_atomic(&args.out.join("segmentation.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    let file = SegmentationFile {
+        format_version: SegmentationFile::FORMAT_VERSION,
+        ids: SegmentIds::Discovery,
+        input: args.cloud.display().to_string(),
+        input_points: cloud.len(),
+        note: None,
+        frames: Frames::default(),
+        plane: seg.plane,
+        segments,
+        poses,
+        dropped: seg.dropped.clone(),
+        unassigned_points: seg.unassigned_points,
+        timings_s: Some(SegmentTimings { read: read_s, segment: seg.timings, segment_total: segment_s, pose: pose_s }),
+        config: Some(SegmentationSettings { segment: config, pose: pose_config }),
+    };
+    file.write_to(&args.out)?;
     println!(
         "desk plane: normal {:.4?}, offset {:.4} m, {} inliers",
         seg.plane.normal.to_array(),
         seg.plane.offset,
         seg.plane.inliers
     );
-    for (s, p) in seg.segments.iter().zip(&poses) {
-        let class = p.get("class").and_then(|c| c.get("class")).map_or("-".into(), |c| c.to_string());
-        let f = |k: &str| p.get(k).map_or("-".into(), |v| v.to_string());
-        println!(
-            "segment {:>2}: {:>6} points  class {class}  centre {}  height {} m  yaw {} rad  alpha {}",
-            s.id,
-            s.indices.len(),
-            f("position"),
-            f("height"),
-            f("yaw"),
-            f("alpha")
-        );
+    for (s, p) in seg.segments.iter().zip(&file.poses) {
+        let line = match p {
+            PoseEstimate::Estimated(p) => format!(
+                "class {}  centre {:.4?}  height {:.4} m  yaw {}  alpha {:.3}",
+                p.class.name(),
+                p.position.to_array(),
+                p.height,
+                p.yaw.map_or("-".into(), |y| format!("{y:.4} rad")),
+                p.alpha
+            ),
+            PoseEstimate::Failed { error, .. } => format!("no pose: {error}"),
+        };
+        println!("segment {:>2}: {:>6} points  {line}", s.id, s.indices.len());
     }
-    println!("wrote {}", args.out.join("segmentation.json").display());
+    println!("wrote {}", SegmentationFile::path_in(&args.out).display());
     Ok(())
 }

@@ -146,15 +146,30 @@ fn check_writable(flag: &str, path: &Path) -> anyhow::Result<()> {
     std::fs::remove_file(&probe).ok();
     Ok(())
 }
-/// The outcomes file of `twin run` / `twin bench`.
-#[derive(Serialize)]
-struct OutcomesFile<'a> {
-    format_version: u32,
-    scene: &'a str,
-    mode: Mode,
-    grasps: String,
-    counts: BTreeMap<String, usize>,
-    trials: Vec<TrialResult>,
+/// The outcomes file of `twin run` / `twin bench` (`--out`).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct OutcomesFile {
+    /// [`OutcomesFile::FORMAT_VERSION`].
+    pub format_version: u32,
+    /// The scene's name.
+    pub scene: String,
+    /// How the grasps were executed.
+    pub mode: Mode,
+    /// The grasp file, as its path was given.
+    pub grasps: String,
+    /// Trials per outcome, and `unstable`.
+    pub counts: BTreeMap<String, usize>,
+    /// Every trial.
+    pub trials: Vec<TrialResult>,
+}
+
+impl OutcomesFile {
+    /// The format version written and read.
+    pub const FORMAT_VERSION: u32 = 1;
+    /// Reads an outcomes file; errors name it.
+    pub fn read(path: &Path) -> pipeline::Result<Self> {
+        pipeline::stage_file::read_versioned(path, Self::FORMAT_VERSION)
+    }
 }
 
 fn counts(results: &[TrialResult]) -> BTreeMap<String, usize> {
@@ -176,9 +191,15 @@ fn write_outcomes(
     grasps: String,
     trials: Vec<TrialResult>,
 ) -> anyhow::Result<()> {
-    let file = OutcomesFile { format_version: 1, scene: &scene.name, mode, grasps, counts: counts(&trials), trials };
-    let json = serde_json::to_string_pretty(&file)?;
-    scenes::mesh::write_atomic(path, json.as_bytes())?;
+    let file = OutcomesFile {
+        format_version: OutcomesFile::FORMAT_VERSION,
+        scene: scene.name.clone(),
+        mode,
+        grasps,
+        counts: counts(&trials),
+        trials,
+    };
+    pipeline::stage_file::write_json(path, &file)?;
     Ok(())
 }
 

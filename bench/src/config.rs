@@ -105,7 +105,7 @@ pub struct NerfBudget {
     /// `[nerf.model]`: fields of the NeRF's model and training configuration
     /// (`pipeline::nerf::NerfConfig`, e.g. `target_samples_per_step`, `encoding.log2_table_size`);
     /// missing fields take its defaults.
-    pub model: Option<serde_json::Value>,
+    pub model: Option<pipeline::nerf::NerfConfig>,
 }
 impl Default for NerfBudget {
     fn default() -> Self {
@@ -305,10 +305,7 @@ impl BenchConfig {
             bail!("`nerf.budget_s` = {} must be within (0, 86400] s", n.budget_s);
         }
         if let Some(m) = &n.model {
-            serde_json::from_value::<pipeline::nerf::NerfConfig>(m.clone())
-                .context("`nerf.model` is not a NeRF configuration")?
-                .validate()
-                .context("`nerf.model`")?;
+            m.validate().context("`nerf.model`")?;
         }
         if n.holdout_every == 1 {
             bail!("`nerf.holdout_every` = 1 would hold out every view: use 0 (none held out) or at least 2");

@@ -17,8 +17,9 @@
 //! segments to the instance ids of the objects they cover, so the grasp and twin stages can be
 //! scored per object); the pipeline stages never see it.
 use crate::cache;
+use crate::cmd_nerf::TrainReport;
 use crate::config::{BenchConfig, CloudExtraction, Method};
-use crate::grasp_eval::GraspEval;
+use crate::grasp_eval::{GraspEval, GraspEvalFile};
 use crate::metrics;
 use crate::results::{
     Execution, GraspFigures, MethodResult, NerfViews, ObjectResult, PoseError, SceneResult, SegmentMatch, SigmaPoint, TrueObject,
@@ -28,6 +29,10 @@ use anyhow::{Context, bail};
 use glam::Vec3;
 use pipeline::PointCloud;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
+use pipeline::complete::CompletionFile;
+use pipeline::pose::ObjectPose;
+use pipeline::segment::{PoseEstimate, SegmentEntry, SegmentIds, SegmentationFile};
+use pipeline::stage_file::StageFile;
 use scenes::ResolvedScene;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -347,7 +352,7 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             })
             .map(|k| (job.dir.join("nerf/cloud.ply"), k));
         if let Ok((_, key)) = &r {
-            nerf_views = read_nerf_views(&job.dir.join("nerf/train/train.json")).ok();
+            nerf_views = read_nerf_views(&job.dir.join("nerf/train")).ok();
             if !n.sigma_sweep.is_empty() {
                 match sweep(job, key, &scene) {
                     Ok(s) => sigma_sweep = s,
@@ -387,24 +392,22 @@ fn args(a: &[&str]) -> Vec<String> {
     a.iter().map(|s| s.to_string()).collect()
 }
 
-fn read_nerf_views(train_json: &Path) -> anyhow::Result<NerfViews> {
-    let text = std::fs::read_to_string(train_json).with_context(|| format!("reading {}", train_json.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", train_json.display()))?;
-    let held = v["held_out"].as_array().cloned().unwrap_or_default();
-    let mean_of = |f: &dyn Fn(&serde_json::Value) -> Option<f64>| {
-        let xs: Vec<f64> = held.iter().filter_map(f).collect();
+fn read_nerf_views(train_dir: &Path) -> anyhow::Result<NerfViews> {
+    let r = TrainReport::read_from(train_dir)?;
+    let mean_of = |f: &dyn Fn(&pipeline::nerf::ViewMetrics) -> Option<f64>| {
+        let xs: Vec<f64> = r.held_out.iter().filter_map(f).collect();
         (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
     };
     Ok(NerfViews {
-        views: held.len(),
-        psnr_db: v["mean_psnr"].as_f64(),
-        ssim: v["mean_ssim"].as_f64(),
-        depth_mae_glass_mm: mean_of(&|m| m["depth_glass"]["mae"].as_f64().map(|x| 1e3 * x)),
-        depth_mae_opaque_mm: mean_of(&|m| m["depth_opaque"]["mae"].as_f64().map(|x| 1e3 * x)),
-        psnr_reference_db: v["mean_psnr_reference"].as_f64(),
-        noise_psnr_db: v["mean_noise_psnr"].as_f64(),
-        steps: v["steps"].as_u64().unwrap_or(0),
-        samples_per_s: v["samples_per_second"].as_f64().unwrap_or(0.0),
+        views: r.held_out.len(),
+        psnr_db: r.mean_psnr.map(f64::from),
+        ssim: r.mean_ssim.map(f64::from),
+        depth_mae_glass_mm: mean_of(&|m| m.depth_glass.as_ref().map(|d| 1e3 * d.mae as f64)),
+        depth_mae_opaque_mm: mean_of(&|m| m.depth_opaque.as_ref().map(|d| 1e3 * d.mae as f64)),
+        psnr_reference_db: r.mean_psnr_reference.map(f64::from),
+        noise_psnr_db: r.mean_noise_psnr.map(f64::from),
+        steps: r.steps,
+        samples_per_s: r.samples_per_second,
     })
 }
 
@@ -641,10 +644,7 @@ fn method_stages(
         let grasp_key = job.command(&grasp_name, &match_key, &a)?;
         time(job, &grasp_name, stage_s);
         let grasp_dir = job.dir.join(&grasp_name);
-        let eval_json: serde_json::Value = read_json(&grasp_dir.join("grasp_eval.json"))?;
-        let eval: GraspEval = serde_json::from_value(eval_json["evaluation"].clone())
-            .context("grasp_eval.json: no `evaluation` of the known layout")?;
-        grasp_eval = Some(eval);
+        grasp_eval = Some(GraspEvalFile::read_from(&grasp_dir)?.evaluation);
         let top_k = config.grasp.top_k;
         let mode = config.twin.mode.clone();
         let max_z = config.twin.approach_max_z;
@@ -664,8 +664,7 @@ fn method_stages(
         time(job, &twin_name, stage_s);
         let outcomes_path = job.dir.join(&twin_name).join("outcomes.json");
         if outcomes_path.is_file() {
-            let v: serde_json::Value = read_json(&outcomes_path)?;
-            outcomes = serde_json::from_value(v["trials"].clone()).context("outcomes.json: no `trials` of the known layout")?;
+            outcomes = crate::cmd_twin::OutcomesFile::read(&outcomes_path)?.trials;
         }
     }
     let grasp_points = read_ply(&grasp_cloud)?;
@@ -682,16 +681,9 @@ pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
-/// Segment id → completed object PLY, from a `complete` folder's completion.json.
-fn completed_objects(dir: &Path) -> anyhow::Result<HashMap<u64, PathBuf>> {
-    let v: serde_json::Value = read_json(&dir.join("completion.json"))?;
-    let mut out = HashMap::new();
-    for o in v["objects"].as_array().into_iter().flatten() {
-        if let (Some(id), Some(ply)) = (o["segment"].as_u64(), o["ply"].as_str()) {
-            out.insert(id, dir.join(ply));
-        }
-    }
-    Ok(out)
+/// Segment id → completed object PLY, from a `complete` folder's `completion.json`.
+fn completed_objects(dir: &Path) -> anyhow::Result<HashMap<usize, PathBuf>> {
+    Ok(CompletionFile::read_from(dir)?.completed().map(|o| (o.segment, dir.join(&o.ply))).collect())
 }
 
 /// The `k` grasps of each object the twin executes (objects in id order): those whose approach
@@ -716,10 +708,6 @@ fn executable_top_k(
     out
 }
 
-fn key_of_point(p: Vec3) -> [u32; 3] {
-    p.to_array().map(f32::to_bits)
-}
-
 /// Matches the segments of `seg_dir` (subsets of `segmented`) to the true objects by IoU with
 /// the truth's attribution of the cloud points, writes the matched ones into `out` as a
 /// segmentation folder whose ids are the objects' instance ids (completed objects' surfaces in
@@ -729,34 +717,34 @@ pub(crate) fn match_segments(
     segmented: &PointCloud,
     surfaces: &[Vec<Vec3>],
     seg_dir: &Path,
-    completed: &HashMap<u64, PathBuf>,
+    completed: &HashMap<usize, PathBuf>,
     out: &Path,
 ) -> anyhow::Result<MatchFile> {
-    let seg: serde_json::Value = read_json(&seg_dir.join("segmentation.json"))?;
+    let seg = SegmentationFile::read_from(seg_dir)?;
+    if seg.ids != SegmentIds::Discovery || seg.input_points != segmented.len() {
+        bail!(
+            "{}: not the segmentation of this {}-point cloud ({:?} ids over {} points)",
+            SegmentationFile::path_in(seg_dir).display(),
+            segmented.len(),
+            seg.ids,
+            seg.input_points
+        );
+    }
     let labels = attribute(&segmented.points, surfaces)?;
     let truth_sets: Vec<Vec<usize>> = (0..scene.objects.len())
         .map(|i| labels.iter().enumerate().filter(|(_, l)| **l == Some(i)).map(|(j, _)| j).collect())
         .collect();
-    let index: HashMap<[u32; 3], usize> = segmented.points.iter().enumerate().map(|(i, p)| (key_of_point(*p), i)).collect();
-    let mut segments = Vec::new();
-    for s in seg["segments"].as_array().into_iter().flatten() {
-        let id = s["id"].as_u64().context("segmentation.json: a segment without an id")?;
-        let ply = seg_dir.join(s["ply"].as_str().context("segmentation.json: a segment without a ply")?);
-        let cloud = read_ply(&ply)?;
-        let indices: Vec<usize> = cloud.points.iter().filter_map(|p| index.get(&key_of_point(*p)).copied()).collect();
-        segments.push((id, ply, indices));
-    }
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for (si, (_, _, idx)) in segments.iter().enumerate() {
+    for (si, s) in seg.segments.iter().enumerate() {
         for (oi, t) in truth_sets.iter().enumerate() {
-            let iou = metrics::iou(idx, t);
+            let iou = metrics::iou(&s.indices, t);
             if iou >= MATCH_IOU {
                 pairs.push((iou, si, oi));
             }
         }
     }
     pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut object_of_segment = vec![None; segments.len()];
+    let mut object_of_segment = vec![None; seg.segments.len()];
     let mut segment_of_object = vec![None; scene.objects.len()];
     for (iou, si, oi) in pairs {
         if object_of_segment[si].is_none() && segment_of_object[oi].is_none() {
@@ -764,52 +752,72 @@ pub(crate) fn match_segments(
             segment_of_object[oi] = Some((si, iou));
         }
     }
-    let poses = seg["poses"].as_array().cloned().unwrap_or_default();
     let mut objects = Vec::new();
     let mut listed = Vec::new();
+    let mut poses = Vec::new();
     for (oi, o) in scene.objects.iter().enumerate() {
         let Some((si, iou)) = segment_of_object[oi] else {
             objects.push((None, None, false));
             continue;
         };
-        let (sid, ply, idx) = &segments[si];
-        let done = completed.get(sid);
+        let s = &seg.segments[si];
+        let done = completed.get(&s.id);
+        let ply = seg_dir.join(&s.ply);
         let name = format!("objects/object_{:02}.ply", o.id);
         std::fs::create_dir_all(out.join("objects"))?;
-        std::fs::copy(done.unwrap_or(ply), out.join(&name)).with_context(|| format!("copying {}", ply.display()))?;
-        listed.push(serde_json::json!({ "id": o.id, "ply": name, "segment": sid, "completed": done.is_some() }));
-        let pose =
-            poses.iter().find(|p| p["segment"].as_u64() == Some(*sid) && p.get("error").is_none()).map(|p| pose_error(o, p));
-        objects.push((Some(SegmentMatch { segment_id: *sid, points: idx.len(), iou }), pose, done.is_some()));
+        let source = done.unwrap_or(&ply);
+        std::fs::copy(source, out.join(&name)).with_context(|| format!("copying {}", source.display()))?;
+        let points = if done.is_some() { read_ply(source)?.len() } else { s.points };
+        listed.push(SegmentEntry {
+            id: o.id as usize,
+            ply: name,
+            points,
+            indices: s.indices.clone(),
+            features: s.features,
+            source_segment: Some(s.id),
+            completed: done.is_some(),
+        });
+        let pose = seg.pose_of(s.id);
+        if let Some(p) = pose {
+            poses.push(PoseEstimate::Estimated(ObjectPose { segment: o.id as usize, ..p.clone() }));
+        }
+        objects.push((
+            Some(SegmentMatch { segment_id: s.id as u64, points: s.indices.len(), iou }),
+            pose.map(|p| pose_error(o, p)),
+            done.is_some(),
+        ));
     }
     let spurious = object_of_segment.iter().filter(|o| o.is_none()).count();
-    let doc = serde_json::json!({
-        "format_version": 1,
-        "note": "segments of the method renamed to the instance ids of the true objects they match (bench `match` stage); unmatched segments are left out",
-        "source": seg_dir.display().to_string(),
-        "plane": seg["plane"],
-        "segments": listed,
-    });
-    scenes::mesh::write_atomic(&out.join("segmentation.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+    let file = SegmentationFile {
+        ids: SegmentIds::Instance,
+        note: Some(
+            "segments of the method renamed to the instance ids of the true objects they match (bench `match` stage); unmatched segments are left out".into(),
+        ),
+        segments: listed,
+        poses,
+        dropped: Vec::new(),
+        unassigned_points: 0,
+        timings_s: None,
+        config: None,
+        ..seg
+    };
+    file.write_to(out)?;
     Ok(MatchFile { objects, spurious })
 }
 
-/// The pose error of an estimated pose (a `segmentation.json` pose entry) against the object.
-fn pose_error(o: &scenes::SceneObject, p: &serde_json::Value) -> PoseError {
-    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+/// The pose error of an estimated pose against the object.
+fn pose_error(o: &scenes::SceneObject, p: &ObjectPose) -> PoseError {
     let t = o.world_from_object.translation;
-    let pos = &p["position"];
-    let (dx, dy) = (f(&pos[0]) - t.x as f64, f(&pos[1]) - t.y as f64);
-    let class = p["class"]["class"].as_str().unwrap_or("unknown").to_string();
-    let yaw_error_deg = (o.shape.kind() == "mug").then(|| p["yaw"].as_f64()).flatten().map(|yaw| {
+    let (dx, dy) = ((p.position.x - t.x) as f64, (p.position.y - t.y) as f64);
+    let yaw_error_deg = (o.shape.kind() == "mug").then_some(p.yaw).flatten().map(|yaw| {
         let x = o.world_from_object.rotation * Vec3::X;
         let truth = x.y.atan2(x.x);
-        metrics::angle_error(yaw as f32, truth, std::f32::consts::TAU).to_degrees() as f64
+        metrics::angle_error(yaw, truth, std::f32::consts::TAU).to_degrees() as f64
     });
     PoseError {
-        class,
+        class: p.class.name().to_string(),
         centre_error_mm: 1e3 * (dx * dx + dy * dy).sqrt(),
-        height_error_mm: 1e3 * (f(&p["height"]) - o.shape.height() as f64),
+        height_error_mm: 1e3 * (p.height as f64 - o.shape.height() as f64),
         yaw_error_deg,
     }
 }
@@ -929,12 +937,20 @@ mod tests {
         let t = mug.world_from_object.translation;
         let x = mug.world_from_object.rotation * Vec3::X;
         let yaw = x.y.atan2(x.x) + 0.1;
-        let p = serde_json::json!({
-            "position": [t.x + 0.003, t.y - 0.004, 0.0],
-            "height": mug.shape.height() + 0.002,
-            "yaw": yaw.rem_euclid(std::f32::consts::TAU),
-            "class": { "class": "key_region" },
-        });
+        let p = ObjectPose {
+            segment: 0,
+            class: pipeline::pose::SymmetryClass::KeyRegion,
+            ring: pipeline::pose::circle::Circle { centre: glam::Vec2::ZERO, radius: 0.04, rms: 0.0, inliers: 0 },
+            position: Vec3::new(t.x + 0.003, t.y - 0.004, 0.0),
+            up: Vec3::Z,
+            height: mug.shape.height() + 0.002,
+            yaw: Some(yaw.rem_euclid(std::f32::consts::TAU)),
+            yaw_period: std::f32::consts::TAU,
+            protrusion_points: 0,
+            cloud_from_object: pipeline::pose::RigidPose::IDENTITY,
+            h_std: 0.1,
+            alpha: 1.0,
+        };
         let e = pose_error(mug, &p);
         assert!((e.centre_error_mm - 5.0).abs() < 1e-3, "{e:?}");
         assert!((e.height_error_mm - 2.0).abs() < 1e-3, "{e:?}");

@@ -155,11 +155,8 @@ pub fn scene_figures(dir: &Path, scene: &ResolvedScene, result: &SceneResult) ->
         }
         let twin_dir = dir.join("methods").join(md).join("twin");
         if let Ok(grasps) = twin::grasp::read_grasps(&twin_dir.join("grasps.npy")) {
-            let outcomes: Vec<twin::TrialResult> = std::fs::read_to_string(twin_dir.join("outcomes.json"))
-                .ok()
-                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                .and_then(|v| serde_json::from_value(v["trials"].clone()).ok())
-                .unwrap_or_default();
+            let outcomes: Vec<twin::TrialResult> =
+                crate::cmd_twin::OutcomesFile::read(&twin_dir.join("outcomes.json")).map(|f| f.trials).unwrap_or_default();
             let mut img = dim(&base);
             // Draw failures first so the successes stay visible on top.
             let mut order: Vec<usize> = (0..grasps.len()).collect();

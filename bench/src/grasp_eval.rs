@@ -25,6 +25,7 @@ use parry3d::math::Pose as PPose;
 use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::{Cuboid, TriMesh, TriMeshFlags};
 use pipeline::grasp::{Grasp, Gripper, closure};
+use pipeline::stage_file::StageFile;
 use scenes::ResolvedScene;
 use serde::{Deserialize, Serialize};
 
@@ -282,6 +283,41 @@ pub struct GraspEval {
     pub scene_ap: ApReport,
     /// The truth of each grasp, in input order.
     pub truth: Vec<TruthGrasp>,
+}
+
+/// Wall-clock seconds of `glassgrasp grasp` (reported only).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspTimings {
+    /// Reading the clouds, s.
+    pub read: f64,
+    /// The prediction, s.
+    pub predict: f64,
+    /// This truth evaluation, s.
+    pub evaluate: f64,
+}
+
+/// `grasp_eval.json`: what `glassgrasp grasp --truth` writes beside its grasps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspEvalFile {
+    /// [`StageFile::FORMAT_VERSION`].
+    pub format_version: u32,
+    /// The truth scene, as its path or preset was given.
+    pub truth: String,
+    /// Stage timings.
+    pub timings_s: GraspTimings,
+    /// Candidates the prediction tried.
+    pub candidates: u64,
+    /// Threads it ran on.
+    pub threads: usize,
+    /// The prediction's parameters.
+    pub config: pipeline::grasp::GraspConfig,
+    /// The evaluation.
+    pub evaluation: GraspEval,
+}
+
+impl StageFile for GraspEvalFile {
+    const NAME: &'static str = "grasp_eval.json";
+    const FORMAT_VERSION: u32 = 1;
 }
 
 /// Evaluates all `grasps` against `scene`'s truth, with AP over the top `top_k` (per object and

@@ -1,6 +1,8 @@
 //! Bad arguments and unwritable outputs of the pipeline commands (`nerf`, `prior eval`,
 //! `grasp`, `segment`, `complete`, `generate`) are refused before any work, naming the
-//! argument or path and what to do, with nothing written (issue 22 items 5, 10, 14, 15).
+//! argument or path and what to do, with nothing written (issue 22 items 5, 10, 14, 15); and the
+//! stages join through their typed files (`complete --cloud` substitutes by the point indices of
+//! `segmentation.json`).
 mod common;
 use common::{bin, tmp};
 use std::path::{Path, PathBuf};
@@ -208,6 +210,60 @@ fn grasp_and_complete_refuse_bad_arguments_before_writing() {
     fails(&o, &["a_file"]);
     let o = run(&["segment", "--cloud", s(&cloud), "--out", s(&dir.join("a_file/seg"))]);
     fails(&o, &["a_file"]);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// `complete --cloud` replaces exactly the completed segment's points (the indices that
+/// `segmentation.json` lists) by its surface and keeps the other points in order; a cloud other
+/// than the one segmented is refused before anything is written.
+#[test]
+fn complete_substitutes_a_segment_by_its_point_indices_and_refuses_another_cloud() {
+    use pipeline::complete::CompletionFile;
+    use pipeline::segment::{SegmentIds, SegmentationFile};
+    use pipeline::stage_file::StageFile;
+    let dir = tmp("complete-cloud");
+    let (cloud, seg) = segmented(&dir);
+    let file = SegmentationFile::read_from(&seg).unwrap();
+    assert_eq!(file.ids, SegmentIds::Discovery);
+    let wrong = dir.join("wrong");
+    let desk = seg.join("desk.ply");
+    let o = run(&["complete", "--segments", s(&seg), "--prior", s(&prior()), "--cloud", s(&desk), "--out", s(&wrong)]);
+    fails(&o, &["desk.ply", "give --cloud the cloud that was segmented"]);
+    assert!(!wrong.exists());
+    let done = dir.join("done");
+    let o = run(&[
+        "complete",
+        "--segments",
+        s(&seg),
+        "--prior",
+        s(&prior()),
+        "--cloud",
+        s(&cloud),
+        "--iterations",
+        "20",
+        "--out",
+        s(&done),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let completion = CompletionFile::read_from(&done).unwrap();
+    let completed: Vec<_> = completion.completed().collect();
+    assert_eq!(completed.len(), 1, "the default scene has one mug: {completion:?}");
+    let c = completed[0];
+    let entry = file.segments.iter().find(|e| e.id == c.segment).unwrap();
+    assert_eq!(entry.points, entry.indices.len());
+    let input = pipeline::cloud::read_ply(&cloud).unwrap();
+    let out = pipeline::cloud::read_ply(&done.join("scene.ply")).unwrap();
+    assert_eq!(out.len(), input.len() - entry.indices.len() + c.completed_points);
+    let mut removed = vec![false; input.len()];
+    for &i in &entry.indices {
+        removed[i] = true;
+    }
+    let kept: Vec<_> = (0..input.len()).filter(|&i| !removed[i]).map(|i| input.points[i]).collect();
+    assert_eq!(&out.points[..kept.len()], &kept[..]);
+    // The segment's own PLY holds exactly the indexed points.
+    let segment = pipeline::cloud::read_ply(&seg.join(&entry.ply)).unwrap();
+    let indexed: Vec<_> = entry.indices.iter().map(|&i| input.points[i]).collect();
+    assert_eq!(segment.points, indexed);
     std::fs::remove_dir_all(dir).ok();
 }
 

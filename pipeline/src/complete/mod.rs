@@ -21,6 +21,7 @@
 pub mod completion;
 pub mod decoder;
 pub mod evaluate;
+pub mod file;
 pub mod prior;
 pub mod sdf;
 pub mod shapes;
@@ -29,6 +30,7 @@ pub mod train;
 
 pub use completion::{Completion, CompletionConfig, Observation, complete, mean_shape, substitute};
 pub use decoder::{DecoderConfig, SdfDecoder};
+pub use file::{CompletedObject, CompletionEntry, CompletionFile};
 pub use prior::{Prior, PriorConfig, TrainConfig, TrainReport};
 pub use shapes::{ShapeSetConfig, UnitFrame};
 pub use train::{EpochProgress, train_prior, training_set};

@@ -6,7 +6,7 @@ use glam::{DVec2, Vec2};
 use nalgebra::{Matrix3, Vector3};
 
 /// A fitted circle.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Circle {
     /// Centre, m.
     pub centre: Vec2,

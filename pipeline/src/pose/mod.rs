@@ -109,7 +109,7 @@ impl Default for PoseConfig {
 pub const SYMMETRY_CLASS_NAMES: [&str; 4] = ["revolute", "key_region", "prismatic", "irregular"];
 
 /// The symmetry class of an object, from its footprint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(tag = "class", rename_all = "snake_case")]
 pub enum SymmetryClass {
     /// Rotationally symmetric (cups, glasses): no yaw.
@@ -125,8 +125,20 @@ pub enum SymmetryClass {
     Irregular,
 }
 
+impl SymmetryClass {
+    /// The name the class is written with (one of [`SYMMETRY_CLASS_NAMES`]).
+    pub fn name(&self) -> &'static str {
+        match self {
+            SymmetryClass::Revolute => SYMMETRY_CLASS_NAMES[0],
+            SymmetryClass::KeyRegion => SYMMETRY_CLASS_NAMES[1],
+            SymmetryClass::Prismatic { .. } => SYMMETRY_CLASS_NAMES[2],
+            SymmetryClass::Irregular => SYMMETRY_CLASS_NAMES[3],
+        }
+    }
+}
+
 /// The estimated pose of one object.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ObjectPose {
     /// The segment's id.
     pub segment: usize,
@@ -357,6 +369,9 @@ mod tests {
             [SymmetryClass::Revolute, SymmetryClass::KeyRegion, SymmetryClass::Prismatic { sides: 3 }, SymmetryClass::Irregular];
         for (c, name) in classes.iter().zip(SYMMETRY_CLASS_NAMES) {
             assert_eq!(serde_json::to_value(c).unwrap()["class"], name);
+            assert_eq!(c.name(), name);
+            let back: SymmetryClass = serde_json::from_value(serde_json::to_value(c).unwrap()).unwrap();
+            assert_eq!(back, *c);
         }
     }
 }

@@ -29,15 +29,17 @@
 //!    hold desk points) stands on the desk in its own occlusion shadow: a box or can seen only from
 //!    above by a top-down camera. A floater in front of desk the cloud does show (NeRF fog) is
 //!    still dropped.
+pub mod file;
 pub mod plane;
 pub mod region;
 
+pub use file::{PoseEstimate, SegmentEntry, SegmentIds, SegmentationFile};
 pub use plane::{DeskPlane, PlaneConfig, fit_desk_plane};
 
 use crate::cloud::{NeighbourIndex, NormalOrientation, PointCloud, estimate_normals, knn_graph, local_pca};
 use crate::error::{PipelineError, Result};
 use glam::Vec2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Parameters of the segmentation (lengths in m, angles in degrees).
@@ -108,7 +110,7 @@ impl Default for SegmentConfig {
 }
 
 /// Simple shape features of a segment (desk frame, m).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ShapeFeatures {
     /// Number of points.
     pub points: usize,
@@ -149,7 +151,7 @@ pub struct Segment {
 }
 
 /// Why a cluster was not kept as an object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DropReason {
     /// It does not reach down to P_desk (a floater).
@@ -159,7 +161,7 @@ pub enum DropReason {
 }
 
 /// A cluster that was dropped.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DroppedCluster {
     /// Points in it.
     pub points: usize,
@@ -188,7 +190,7 @@ pub struct Segmentation {
 }
 
 /// Wall-clock seconds spent in each segmentation step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct StageTimings {
     /// RANSAC and refinement of P_desk, s.
     pub plane: f64,

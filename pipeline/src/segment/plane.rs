@@ -54,7 +54,7 @@ impl Default for PlaneConfig {
 }
 
 /// The fitted desk plane `n · p + d = 0` (cloud frame, m).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct DeskPlane {
     /// Unit normal, oriented up (see the module documentation).
     pub normal: Vec3,
