@@ -3,7 +3,8 @@
 //! mean shape.
 use crate::progress::Progress;
 use anyhow::{Context, bail};
-use pipeline::complete::evaluate::{PartialViewConfig, SurfaceComparison, synthetic_observation};
+use pipeline::cloud::metrics::SurfaceComparison;
+use pipeline::complete::evaluate::{PartialViewConfig, synthetic_observation};
 use pipeline::complete::shapes::PriorShape;
 use pipeline::complete::{CompletionConfig, Prior, PriorConfig, complete, mean_shape, train_prior, training_set};
 use scenes::Pose;

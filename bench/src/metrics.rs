@@ -1,6 +1,7 @@
 //! Metrics that join predictions with ground truth (the only place in the project that does).
 //! Distances in metres inside, reported in millimetres where the name says `_mm`.
 use glam::Vec3;
+use pipeline::cloud::metrics::{ThresholdScores, compare_surfaces};
 use pipeline::cloud::neighbours::NeighbourIndex;
 use serde::{Deserialize, Serialize};
 
@@ -25,7 +26,8 @@ pub struct ReconstructionMetrics {
     pub fscore: Vec<f64>,
 }
 
-/// Compares `predicted` with `truth` (a dense, roughly uniform sample of the true surface, m).
+/// Compares `predicted` with `truth` (a dense, roughly uniform sample of the true surface, m),
+/// with `pipeline::cloud::metrics` (the project's one implementation and convention).
 pub fn reconstruction(predicted: &[Vec3], truth: &[Vec3]) -> anyhow::Result<ReconstructionMetrics> {
     let thresholds_mm = THRESHOLDS_M.iter().map(|t| *t as f64 * 1e3).collect();
     if predicted.is_empty() {
@@ -39,23 +41,15 @@ pub fn reconstruction(predicted: &[Vec3], truth: &[Vec3]) -> anyhow::Result<Reco
             fscore: zeros,
         });
     }
-    let truth_index = NeighbourIndex::build(truth)?;
-    let pred_index = NeighbourIndex::build(predicted)?;
-    let nearest = |index: &NeighbourIndex, p: Vec3| index.knn(p, 1).first().map(|n| n.distance).unwrap_or(f32::INFINITY);
-    let d_pred: Vec<f32> = predicted.iter().map(|&p| nearest(&truth_index, p)).collect();
-    let d_truth: Vec<f32> = truth.iter().map(|&p| nearest(&pred_index, p)).collect();
-    let mean = |d: &[f32]| d.iter().map(|&x| x as f64).sum::<f64>() / d.len() as f64;
-    let share = |d: &[f32], t: f32| d.iter().filter(|&&x| x <= t).count() as f64 / d.len() as f64;
-    let accuracy: Vec<f64> = THRESHOLDS_M.iter().map(|&t| share(&d_pred, t)).collect();
-    let completeness: Vec<f64> = THRESHOLDS_M.iter().map(|&t| share(&d_truth, t)).collect();
-    let fscore = accuracy.iter().zip(&completeness).map(|(a, c)| if a + c > 0.0 { 2.0 * a * c / (a + c) } else { 0.0 }).collect();
+    let c = compare_surfaces(predicted, truth, &THRESHOLDS_M)?;
+    let each = |f: fn(&ThresholdScores) -> f32| c.thresholds.iter().map(|s| f(s) as f64).collect();
     Ok(ReconstructionMetrics {
         predicted_points: predicted.len(),
-        chamfer_mm: Some(0.5 * (mean(&d_pred) + mean(&d_truth)) * 1e3),
+        chamfer_mm: Some(1e3 * c.chamfer() as f64),
         thresholds_mm,
-        accuracy,
-        completeness,
-        fscore,
+        accuracy: each(|s| s.precision),
+        completeness: each(|s| s.recall),
+        fscore: each(|s| s.fscore),
     })
 }
 

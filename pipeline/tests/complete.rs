@@ -2,8 +2,9 @@
 //! held-out partial mugs, pose invariance, and the errors on bad inputs and bad prior files.
 use glam::{Quat, Vec2, Vec3};
 use pipeline::PointCloud;
+use pipeline::cloud::metrics::compare_surfaces;
 use pipeline::complete::decoder::DecoderConfig;
-use pipeline::complete::evaluate::{PartialViewConfig, compare_surfaces, compare_to_surface, synthetic_observation};
+use pipeline::complete::evaluate::{PartialViewConfig, compare_to_surface, synthetic_observation};
 use pipeline::complete::prior::fnv1a64;
 use pipeline::complete::sdf::{MeshSdf, SampleConfig, sample_sdf};
 use pipeline::complete::shapes::ShapeSetConfig;
@@ -269,7 +270,7 @@ fn completion_is_invariant_to_the_world_pose() {
     }
     let mapped: Vec<Vec3> = ca.cloud.points.iter().map(|&p| moved.transform_point(p)).collect();
     let c = compare_surfaces(&mapped, &cb.cloud.points, &[]).unwrap();
-    assert!(c.chamfer() < 2e-4, "Chamfer between the two completions {} mm", 1e3 * c.chamfer());
+    assert!(c.chamfer() < 1e-4, "Chamfer between the two completions {} mm", 1e3 * c.chamfer());
 }
 
 #[test]

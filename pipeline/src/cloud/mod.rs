@@ -1,6 +1,7 @@
 //! Point sets in a stated frame (world unless said otherwise, metres), with optional colours and
 //! normals; PLY files ([`ply`]), k-nearest and radius neighbours ([`neighbours`], a `kiddo`
 //! kd-tree), voxel down-sampling, statistical outlier removal and PCA normals ([`normals`]).
+pub mod metrics;
 pub mod neighbours;
 pub mod normals;
 pub mod ply;

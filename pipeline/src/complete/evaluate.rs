@@ -1,5 +1,6 @@
-//! Evaluation helpers of the completion stage: surface distances (Chamfer, F-score) between two
-//! point sets, and synthetic partial observations of a known shape.
+//! Evaluation helpers of the completion stage: surface distances to a shape known exactly by its
+//! SDF (the metrics themselves are `crate::cloud::metrics`), and synthetic partial observations of
+//! a known shape.
 //!
 //! The synthetic observations are made from a shape's mesh, so they are for tests and for the
 //! benchmark's figures only; the pipeline itself never calls them on a scene.
@@ -7,50 +8,12 @@ use super::completion::Observation;
 use super::sdf::{MeshSdf, gaussian};
 use super::shapes::PriorShape;
 use crate::cloud::PointCloud;
-use crate::cloud::neighbours::NeighbourIndex;
+use crate::cloud::metrics::{SurfaceComparison, compare_with_accuracy};
 use crate::error::{PipelineError, Result};
 use glam::Vec3;
 use rayon::prelude::*;
 use scenes::{Pose, rng};
 use serde::{Deserialize, Serialize};
-
-/// Distances between a predicted and a true surface, both sampled as points (same frame, m).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SurfaceComparison {
-    /// Mean distance from each predicted point to the nearest true point (accuracy), m.
-    pub pred_to_truth: f32,
-    /// Mean distance from each true point to the nearest predicted point (completeness), m.
-    pub truth_to_pred: f32,
-    /// `(τ, F-score)`: harmonic mean of precision (predicted points within τ of the truth) and
-    /// recall (true points within τ of the prediction), τ in m.
-    pub fscore: Vec<(f32, f32)>,
-}
-
-impl SurfaceComparison {
-    /// Symmetric Chamfer distance, the sum of both mean distances, m.
-    pub fn chamfer(&self) -> f32 {
-        self.pred_to_truth + self.truth_to_pred
-    }
-    /// The F-score at threshold `tau` (m), if it was computed.
-    pub fn fscore_at(&self, tau: f32) -> Option<f32> {
-        self.fscore.iter().find(|(t, _)| (t - tau).abs() < 1e-9).map(|(_, f)| *f)
-    }
-}
-
-fn nearest_distances(from: &[Vec3], to: &NeighbourIndex) -> Vec<f32> {
-    from.par_iter().map(|&p| to.knn(p, 1).first().map_or(f32::INFINITY, |n| n.distance)).collect()
-}
-
-/// Compares predicted points with true points at the F-score thresholds `taus` (m). Both
-/// directions are nearest-point distances, so each carries a floor of about half the other set's
-/// point spacing; [`SyntheticObject::compare`] measures accuracy exactly instead.
-pub fn compare_surfaces(pred: &[Vec3], truth: &[Vec3], taus: &[f32]) -> Result<SurfaceComparison> {
-    if pred.is_empty() || truth.is_empty() {
-        return Err(PipelineError::invalid("surface comparison", "both point sets must be non-empty"));
-    }
-    let d_pt = nearest_distances(pred, &NeighbourIndex::build(truth)?);
-    comparison_from_distances(d_pt, truth, pred, taus)
-}
 
 /// Compares predicted points with a true surface given exactly by its signed distance `sdf`
 /// (object frame, m) placed by `world_from_object`, and sampled as `truth` (world, m): accuracy is
@@ -68,22 +31,7 @@ pub fn compare_to_surface(
     }
     let object_from_world = world_from_object.inverse();
     let d_pt = pred.par_iter().map(|&p| sdf.distance(object_from_world.transform_point(p)).abs()).collect();
-    comparison_from_distances(d_pt, truth, pred, taus)
-}
-
-/// Means and F-scores from the predicted→true distances `d_pt` and the true points.
-fn comparison_from_distances(d_pt: Vec<f32>, truth: &[Vec3], pred: &[Vec3], taus: &[f32]) -> Result<SurfaceComparison> {
-    let d_tp = nearest_distances(truth, &NeighbourIndex::build(pred)?);
-    let mean = |d: &[f32]| (d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64) as f32;
-    let frac = |d: &[f32], tau: f32| d.iter().filter(|&&v| v <= tau).count() as f32 / d.len() as f32;
-    let fscore = taus
-        .iter()
-        .map(|&tau| {
-            let (p, r) = (frac(&d_pt, tau), frac(&d_tp, tau));
-            (tau, if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 })
-        })
-        .collect();
-    Ok(SurfaceComparison { pred_to_truth: mean(&d_pt), truth_to_pred: mean(&d_tp), fscore })
+    compare_with_accuracy(d_pt, pred, truth, taus)
 }
 
 /// How a synthetic partial observation is made from a shape.
@@ -186,14 +134,7 @@ pub fn synthetic_observation(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn identical_sets_score_zero_and_perfect() {
-        let pts: Vec<Vec3> = (0..200).map(|i| Vec3::new(i as f32 * 0.01, 0.0, 0.0)).collect();
-        let c = compare_surfaces(&pts, &pts, &[0.002]).unwrap();
-        assert_eq!(c.chamfer(), 0.0);
-        assert_eq!(c.fscore_at(0.002), Some(1.0));
-    }
+    use crate::cloud::metrics::compare_surfaces;
 
     #[test]
     fn exact_accuracy_is_the_distance_to_the_true_surface() {
@@ -219,15 +160,5 @@ mod tests {
             .collect();
         let c = obj.compare(&off, &[0.002, 0.005]).unwrap();
         assert!((c.pred_to_truth - 0.003).abs() < 5e-5, "{}", c.pred_to_truth);
-    }
-
-    #[test]
-    fn shifted_set_has_the_shift_as_distance() {
-        let a: Vec<Vec3> = (0..50).map(|i| Vec3::new(i as f32, 0.0, 0.0)).collect();
-        let b: Vec<Vec3> = a.iter().map(|p| *p + Vec3::new(0.0, 0.003, 0.0)).collect();
-        let c = compare_surfaces(&a, &b, &[0.002, 0.005]).unwrap();
-        assert!((c.pred_to_truth - 0.003).abs() < 1e-6 && (c.truth_to_pred - 0.003).abs() < 1e-6);
-        assert_eq!(c.fscore_at(0.002), Some(0.0));
-        assert_eq!(c.fscore_at(0.005), Some(1.0));
     }
 }
