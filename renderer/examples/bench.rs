@@ -4,6 +4,7 @@
 //! cargo run --release -p renderer --example bench -- default [VIEWS] [SPP]   # default scene, panoramic rig, 320×240
 //! cargo run --release -p renderer --example bench -- tumbler [SPP]           # Mitsuba-like reference scene
 //! cargo run --release -p renderer --example bench -- shadows default|tumbler [SPP]  # glass-shadow bias
+//! cargo run --release -p renderer --example bench -- noise default|studio|tumbler [SPP]  # noise per time
 //! ```
 //! The reference scene is a hollow glass tumbler on a checkered desk, one area light and the sky
 //! environment, 320×240, 64 spp, max depth 16 (the issue's Mitsuba 3 comparison).
@@ -16,6 +17,12 @@
 //! the glass takes at least 10 % of the light (a transparent render against one without the glass,
 //! both at 512 spp with their own seeds), and the means of two renders per mode over that region are compared
 //! per RGB channel, with their standard errors and each mode's per-pixel noise at that spp.
+//!
+//! `noise` renders the first view twice with independent seeds (default: 64 spp) and reports the
+//! relative MSE of one render, estimated without a reference as the mean over pixels of
+//! (a − b)² / 2 / (mean² + 0.01), its seconds, and the efficiency 1 / (relMSE × seconds) (higher is
+//! better; comparable between builds on the same machine). `studio` is the default scene under
+//! `Lighting::Studio`.
 use glam::Vec3;
 use renderer::render::{RenderOptions, camera_key, render_view};
 use renderer::{CausticMode, RenderScene, integrator::RayCounts};
@@ -61,7 +68,16 @@ fn bench_scene(which: &str, args: &[String]) -> Result<Bench, Box<dyn std::error
             r.rigs = vec![Rig { name: "ref".into(), cameras: vec![cam.clone()] }];
             (r, vec![cam], num(0, 64), 16)
         }
-        other => return Err(format!("unknown benchmark `{other}` (default | tumbler | shadows default|tumbler)").into()),
+        "studio" => {
+            let (mut r, cams, spp, depth) = bench_scene("default", args)?;
+            (r.lights, r.environment) = scenes::spec::Lighting::Studio.apply(&r.lights, &r.environment);
+            (r, cams, spp, depth)
+        }
+        other => {
+            return Err(
+                format!("unknown benchmark `{other}` (default | tumbler | studio | shadows <scene> | noise <scene>)").into()
+            );
+        }
     })
 }
 
@@ -123,6 +139,38 @@ fn shadow_bias(which: &str, spp: u32) -> Result<(), Box<dyn std::error::Error>> 
     Ok(())
 }
 
+/// Relative MSE of one render of the first view of `which` at `spp`, from two seeds (module doc).
+fn noise(which: &str, spp: u32) -> Result<(), Box<dyn std::error::Error>> {
+    let (resolved, cameras, _, max_depth) = bench_scene(which, &["1".into()])?;
+    let cam = &cameras[0];
+    let scene = RenderScene::from_resolved(&resolved)?;
+    let mut secs = 0.0;
+    let mut renders = Vec::new();
+    for seed in [1u64, 2] {
+        let mut o = RenderOptions::from_settings(&resolved.render, seed);
+        (o.spp, o.max_depth) = (spp, max_depth);
+        let t = Instant::now();
+        renders.push(render_view(&scene, cam, camera_key("noise", &cam.name), &o).0.rgb);
+        secs += t.elapsed().as_secs_f64() / 2.0;
+    }
+    let (a, b) = (&renders[0], &renders[1]);
+    let rel_mse = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let (d, m) = (*x - *y, 0.5 * (*x + *y));
+            (d * d / 2.0 / (m * m + Vec3::splat(0.01))).element_sum() as f64 / 3.0
+        })
+        .sum::<f64>()
+        / a.len() as f64;
+    println!(
+        "{which} view {} at {spp} spp: relMSE {rel_mse:.5}, {secs:.2} s per render, efficiency {:.1}",
+        cam.name,
+        1.0 / (rel_mse * secs)
+    );
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let which = args.first().map(String::as_str).unwrap_or("default");
@@ -130,6 +178,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let scene = args.get(1).map(String::as_str).unwrap_or("default");
         let spp = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
         return shadow_bias(scene, spp);
+    }
+    if which == "noise" {
+        let scene = args.get(1).map(String::as_str).unwrap_or("default");
+        let spp = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(64);
+        return noise(scene, spp);
     }
     let (resolved, cameras, spp, max_depth) = bench_scene(which, args.get(1..).unwrap_or(&[]))?;
     let t0 = Instant::now();

@@ -133,7 +133,13 @@ pub fn radiance(
             break;
         }
         let Some(h) = hit else {
-            l += beta * scene.environment.eval(d);
+            // Straight from a rough vertex the environment was also sampled directly: weight
+            // the two strategies (after a specular vertex or the camera, only this one exists).
+            let w = match &scene.environment_sampler {
+                Some(env) if !specular => power_heuristic(pdf_prev, env.pdf(d)),
+                _ => 1.0,
+            };
+            l += beta * scene.environment.eval(d) * w;
             break;
         };
         beta *= stack.transmittance(h.t);
@@ -215,6 +221,24 @@ pub fn radiance(
                                 let w = if through_glass { 1.0 } else { power_heuristic(pdf_light, pdf_bsdf) };
                                 l += beta * f_cos * light.radiance * vis * (w / pdf_light);
                             }
+                        }
+                    }
+                }
+            }
+            // Next-event estimation towards the environment, weighted against BSDF sampling.
+            // Any surface (glass included) blocks it: light through glass comes by BSDF chains.
+            if let Some(env) = &scene.environment_sampler {
+                let (wi, pdf_env) = env.sample(sampler.next2());
+                if pdf_env > 0.0 && wi.dot(ng) > 0.0 {
+                    let (f_cos, pdf_bsdf) = lobe.eval(wi);
+                    if f_cos != Vec3::ZERO {
+                        counts.shadow += 1;
+                        let so = offset_origin(h.p, h.p_err, ng, wi);
+                        if scene.geometry.unoccluded(so, wi, f32::INFINITY, h.prim)
+                            && (scene.lights.is_empty() || scene.intersect_lights(so, wi, f32::INFINITY).is_none())
+                        {
+                            let w = power_heuristic(pdf_env, pdf_bsdf);
+                            l += beta * f_cos * scene.environment.eval(wi) * (w / pdf_env);
                         }
                     }
                 }

@@ -1,6 +1,6 @@
 //! The scene prepared for tracing: geometry in a BVH, per-instance materials, lights and the
 //! environment.
-use crate::envmap::LatLongMap;
+use crate::envmap::{EnvironmentSampler, LatLongMap};
 use crate::error::{RenderError, Result};
 use crate::geometry::Geometry;
 use crate::media::Boundary;
@@ -39,6 +39,17 @@ impl EnvironmentLight {
         match self {
             EnvironmentLight::Procedural(e) => e.eval_procedural(d).unwrap_or(Vec3::ZERO),
             EnvironmentLight::Map(m) => m.eval(d),
+        }
+    }
+    /// The lat-long grid (azimuth × polar cells) its importance sampling is tabulated on: the
+    /// map's own resolution up to 1024 × 512, or [`EnvironmentSampler::PROCEDURAL_GRID`].
+    fn sampling_grid(&self) -> (usize, usize) {
+        match self {
+            EnvironmentLight::Procedural(_) => EnvironmentSampler::PROCEDURAL_GRID,
+            EnvironmentLight::Map(m) => {
+                let (w, h) = m.size();
+                (w.min(1024), h.min(512))
+            }
         }
     }
     /// Prepares a scene environment, reading the EXR file of a `Map`.
@@ -87,6 +98,8 @@ pub struct RenderScene {
     /// Cumulative selection probabilities of `lights` (by emitted power).
     light_cdf: Vec<f32>,
     pub(crate) environment: EnvironmentLight,
+    /// Importance sampling of `environment` (`None` when it is black).
+    pub(crate) environment_sampler: Option<EnvironmentSampler>,
 }
 
 impl RenderScene {
@@ -132,12 +145,16 @@ impl RenderScene {
                 acc
             })
             .collect();
+        let (w, h) = environment.sampling_grid();
+        let environment_sampler =
+            EnvironmentSampler::new(w, h, |d| environment.eval(d)).filter(|e| e.variation() > EnvironmentSampler::MIN_VARIATION);
         Ok(RenderScene {
             geometry,
             instances: instances.into_iter().map(|i| InstanceInfo { id: i.id, material: i.material }).collect(),
             lights: prepared,
             light_cdf,
             environment,
+            environment_sampler,
         })
     }
 

@@ -278,3 +278,31 @@ fn a_render_of_the_tiny_preset_writes_every_file_and_its_transforms_load_back() 
     }
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// Under a studio environment (bright softboxes, sampled directly: its luminance varies far more
+/// than `EnvironmentSampler::MIN_VARIATION`) a white Lambertian floor seen from above has radiance
+/// ∫ L cos θ dω / π over the upper hemisphere, whichever strategy (environment or BSDF sample,
+/// weighted by MIS) found the light.
+#[test]
+fn a_white_floor_under_a_studio_environment_has_the_analytic_radiance() {
+    let studio = Environment::Studio { ambient: [0.25; 3], panel: [4.0; 3], panels: 4 };
+    let floor = Instance { id: 1, mesh: box_mesh(Vec3::new(0.0, 0.0, -0.01), Vec3::new(50.0, 50.0, 0.01)), material: white() };
+    let scene = RenderScene::new(vec![floor], &[], EnvironmentLight::Procedural(studio.clone())).unwrap();
+    // ∫ L cos θ dω / π by a midpoint rule in (cos θ, φ) over the upper hemisphere.
+    let (nc, np) = (2000, 2000);
+    let mut sum = 0.0f64;
+    for a in 0..nc {
+        let c = (a as f64 + 0.5) / nc as f64;
+        let s = (1.0 - c * c).sqrt();
+        for b in 0..np {
+            let phi = std::f64::consts::TAU * (b as f64 + 0.5) / np as f64;
+            let d = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32);
+            sum += studio.eval_procedural(d).unwrap().x as f64 * c;
+        }
+    }
+    let expected = sum * std::f64::consts::TAU / (nc * np) as f64 / std::f64::consts::PI;
+    let cam = Camera::look_at("floor", 16, 16, 0.2, Vec3::new(0.0, -0.01, 1.0), Vec3::ZERO);
+    let (view, _) = render_view(&scene, &cam, 1, &options(256));
+    let mean = view.rgb.iter().map(|p| p.x as f64).sum::<f64>() / view.rgb.len() as f64;
+    assert!((mean / expected - 1.0).abs() < 0.01, "floor radiance {mean} vs analytic {expected}");
+}
