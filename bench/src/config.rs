@@ -178,14 +178,14 @@ impl Default for ColmapSettings {
 #[serde(deny_unknown_fields, default)]
 pub struct TwinSettings {
     /// `arm` (UR3e + 2F-85, the paper's Table II) or `floating` (the gripper alone).
-    pub mode: String,
+    pub mode: twin::Mode,
     /// Grasps whose approach direction has a world z component above this are not executed (the
     /// arm stands on the desk and cannot come from below; 0 keeps side and top grasps). In [-1, 1].
     pub approach_max_z: f64,
 }
 impl Default for TwinSettings {
     fn default() -> Self {
-        TwinSettings { mode: "arm".into(), approach_max_z: 0.0 }
+        TwinSettings { mode: twin::Mode::Arm, approach_max_z: 0.0 }
     }
 }
 
@@ -341,9 +341,6 @@ impl BenchConfig {
         }
         if !(self.cloud.voxel_m >= 0.0 && self.cloud.voxel_m <= 0.05) {
             bail!("`cloud.voxel_m` = {} must be within [0, 0.05] m", self.cloud.voxel_m);
-        }
-        if !["arm", "floating"].contains(&self.twin.mode.as_str()) {
-            bail!("`twin.mode` = {:?} must be `arm` or `floating`", self.twin.mode);
         }
         if self.methods.contains(&Method::NerfPrior) {
             if !self.prior.path.is_file() {

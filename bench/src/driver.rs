@@ -646,12 +646,12 @@ fn method_stages(
         let grasp_dir = job.dir.join(&grasp_name);
         grasp_eval = Some(GraspEvalFile::read_from(&grasp_dir)?.evaluation);
         let top_k = config.grasp.top_k;
-        let mode = config.twin.mode.clone();
+        let mode = config.twin.mode;
         let max_z = config.twin.approach_max_z;
         let sj = path_arg(&shared.scene_json)?;
-        job.stage(&twin_name, &format!("{grasp_key}|{top_k}|{mode}|{max_z}"), |dir| {
+        job.stage(&twin_name, &format!("{grasp_key}|{top_k}|{}|{max_z}", mode.name()), |dir| {
             let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
-            let arm = (mode == "arm").then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()));
+            let arm = (mode == twin::Mode::Arm).then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()));
             let chosen = executable_top_k(all, top_k, max_z, arm.as_ref());
             if chosen.is_empty() {
                 return Ok(());
@@ -659,7 +659,18 @@ fn method_stages(
             let npy = dir.join("grasps.npy");
             twin::grasp::write_grasps_npy(&npy, &chosen)?;
             let out = path_arg(&dir.join("outcomes.json"))?;
-            crate::run_cli(&args(&["twin", "run", "--scene", &sj, "--grasps", &path_arg(&npy)?, "--mode", &mode, "--out", &out]))
+            crate::run_cli(&args(&[
+                "twin",
+                "run",
+                "--scene",
+                &sj,
+                "--grasps",
+                &path_arg(&npy)?,
+                "--mode",
+                mode.name(),
+                "--out",
+                &out,
+            ]))
         })?;
         time(job, &twin_name, stage_s);
         let outcomes_path = job.dir.join(&twin_name).join("outcomes.json");

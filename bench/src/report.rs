@@ -89,7 +89,7 @@ fn blocks(r: &Results) -> Vec<Block> {
     let mut methods = String::from(
         "Methods, each followed by the same segmentation, pose, grasp prediction and execution in the MuJoCo twin (UR3e + Robotiq 2F-85, ",
     );
-    methods += &format!("{} mode, top {} grasps per object): ", r.config.twin.mode, r.config.grasp.top_k);
+    methods += &format!("{} mode, top {} grasps per object): ", r.config.twin.mode.name(), r.config.grasp.top_k);
     methods += &r.config.methods.iter().map(|m| format!("**{}**: {}", m.name(), method_blurb(*m))).collect::<Vec<_>>().join("; ");
     methods += ". Ground truth joins the predictions only in the scoring.";
     b.push(Block::Para(methods));

@@ -218,6 +218,11 @@ fn bad_configs_are_named_errors_before_any_work() {
             "name = \"x\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[nerf.model]\ncolor_hidden = 0\n",
             "color_hidden",
         ),
+        (
+            "mode",
+            "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[twin]\nmode = \"wheeled\"\n",
+            "wheeled",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = base.join(format!("{name}.toml"));

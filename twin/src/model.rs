@@ -61,6 +61,16 @@ pub enum Mode {
     Floating,
 }
 
+impl Mode {
+    /// The name it is written with in configs and on the command line (`arm`, `floating`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Arm => "arm",
+            Mode::Floating => "floating",
+        }
+    }
+}
+
 /// Where the arm's base stands, `world_from_base` (m, rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArmPlacement {
