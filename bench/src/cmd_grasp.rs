@@ -2,10 +2,11 @@
 //! cloud, optionally evaluated against the ground truth.
 //!
 //! Inputs, one of:
-//! * `--cloud <scene.ply> --segments <dir>`: the output folder of `glassgrasp segment`
-//!   (`segmentation.json` listing `segments[].id` and `segments[].ply`, per-object PLY files with
-//!   normals). The background (desk, unsegmented points) is every point of `--cloud` that is in no
-//!   segment (matched by exact coordinates, as the segment files are subsets of the cloud);
+//! * `--cloud <scene.ply> --segments <dir>`: a segmentation folder (`segmentation.json`, typed
+//!   `pipeline::segment::SegmentationFile`, and its per-object PLY files with normals). The
+//!   background (desk, unsegmented points) is every point of `--cloud` that is in no object PLY
+//!   (matched by exact coordinates, as the object files are subsets of the cloud or, completed,
+//!   substituted into it);
 //! * `--cloud <scene.ply> --objects <a.ply> <b.ply> …`: per-object clouds, ids 0, 1, … in order;
 //! * `--sample <scene spec | scene.json>`: clouds sampled from the true meshes (objects, and the
 //!   desk top around them on a 4 mm grid), the ideal reconstruction; object ids are the scene's
@@ -13,8 +14,9 @@
 //!
 //! With `--truth <scene spec | scene.json>` (implied by `--sample`) the grasps are re-scored on
 //! the true meshes (`grasp_eval`) and `<out>/grasp_eval.json` is written; the segments of a
-//! `glassgrasp segment` folder are first matched to the objects they cover, as the benchmark's
-//! `match` stage does, into `<out>/match/` (a folder already matched is taken as it is).
+//! `glassgrasp segment` folder (`ids: discovery`) are first matched to the objects they cover, as
+//! the benchmark's `match` stage does, into `<out>/match/` (a folder already matched, `ids:
+//! instance`, is taken as it is).
 //!
 //! Writes `<out>/grasps.npy` (graspnetAPI's 17-column float64 array), `<out>/grasps.json`, and
 //! prints per-object counts, timings and the paper's Table I statistics.
