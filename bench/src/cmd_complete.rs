@@ -14,6 +14,7 @@ use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::complete::{
     CompletedObject, CompletionConfig, CompletionEntry, CompletionFile, Observation, Prior, complete, substitute,
 };
+use pipeline::pose::ClassKind;
 use pipeline::segment::{PoseEstimate, SegmentationFile};
 use pipeline::stage_file::StageFile;
 use scenes::Pose;
@@ -38,7 +39,7 @@ pub struct Args {
     cloud: Option<PathBuf>,
     /// Symmetry classes to complete (`key_region`, `revolute`, `prismatic`, `irregular`).
     #[arg(long, value_delimiter = ',', default_value = "key_region")]
-    classes: Vec<String>,
+    classes: Vec<ClassKind>,
     /// Adam iterations of the latent fit.
     #[arg(long, default_value_t = CompletionConfig::default().iterations)]
     iterations: usize,
@@ -46,11 +47,6 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    // Checked before any completion: a misspelt class would skip every object without a word.
-    let names = pipeline::pose::SYMMETRY_CLASS_NAMES;
-    if let Some(c) = args.classes.iter().find(|c| !names.contains(&c.as_str())) {
-        bail!("invalid value for `--classes`: `{c}` (the symmetry classes are {})", names.join(", "));
-    }
     if args.iterations == 0 {
         bail!("invalid value for `--iterations`: 0 (must be at least 1)");
     }
@@ -91,7 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
             PoseEstimate::Estimated(p) => p,
         };
-        if !args.classes.iter().any(|c| c == pose.class.name()) {
+        if !args.classes.contains(&pose.class.kind()) {
             report.push(CompletionEntry::Skipped { segment: id, class: Some(pose.class), skipped: "class not completed".into() });
             continue;
         }

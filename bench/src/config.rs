@@ -152,11 +152,11 @@ pub struct PriorSettings {
     /// Prior file; a relative path is relative to the config file's folder.
     pub path: PathBuf,
     /// Symmetry classes of the pose stage that are completed (`key_region`: the mugs).
-    pub classes: Vec<String>,
+    pub classes: Vec<pipeline::pose::ClassKind>,
 }
 impl Default for PriorSettings {
     fn default() -> Self {
-        PriorSettings { path: PathBuf::from("../../priors/mug.prior"), classes: vec!["key_region".into()] }
+        PriorSettings { path: PathBuf::from("../../priors/mug.prior"), classes: vec![pipeline::pose::ClassKind::KeyRegion] }
     }
 }
 
@@ -342,16 +342,8 @@ impl BenchConfig {
         if !(self.cloud.voxel_m >= 0.0 && self.cloud.voxel_m <= 0.05) {
             bail!("`cloud.voxel_m` = {} must be within [0, 0.05] m", self.cloud.voxel_m);
         }
-        if self.methods.contains(&Method::NerfPrior) {
-            if !self.prior.path.is_file() {
-                bail!("`prior.path` = {} is not a file (the `nerf+prior` method needs it)", self.prior.path.display());
-            }
-            const CLASSES: [&str; 4] = ["key_region", "revolute", "prismatic", "irregular"];
-            for c in &self.prior.classes {
-                if !CLASSES.contains(&c.as_str()) {
-                    bail!("`prior.classes` names {c:?}; known: {}", CLASSES.join(", "));
-                }
-            }
+        if self.methods.contains(&Method::NerfPrior) && !self.prior.path.is_file() {
+            bail!("`prior.path` = {} is not a file (the `nerf+prior` method needs it)", self.prior.path.display());
         }
         Ok(())
     }

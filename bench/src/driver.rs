@@ -591,7 +591,7 @@ fn method_stages(
                 "--cloud",
                 &cp,
                 "--classes",
-                &config.prior.classes.join(","),
+                &config.prior.classes.iter().map(|c| c.name()).collect::<Vec<_>>().join(","),
             ]),
         )?;
         let dir = job.dir.join(&name);

@@ -223,6 +223,11 @@ fn bad_configs_are_named_errors_before_any_work() {
             "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[twin]\nmode = \"wheeled\"\n",
             "wheeled",
         ),
+        (
+            "classes",
+            "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[prior]\nclasses = [\"teapot\"]\n",
+            "teapot",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = base.join(format!("{name}.toml"));

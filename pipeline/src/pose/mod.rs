@@ -105,8 +105,46 @@ impl Default for PoseConfig {
     }
 }
 
-/// The names [`SymmetryClass`] is written with (`class` of a pose in `segmentation.json`).
-pub const SYMMETRY_CLASS_NAMES: [&str; 4] = ["revolute", "key_region", "prismatic", "irregular"];
+/// A symmetry class without its parameters: what a class filter names (`complete --classes`,
+/// `[prior] classes`), written as the `class` of a pose in `segmentation.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClassKind {
+    /// [`SymmetryClass::Revolute`].
+    Revolute,
+    /// [`SymmetryClass::KeyRegion`].
+    KeyRegion,
+    /// [`SymmetryClass::Prismatic`], any number of sides.
+    Prismatic,
+    /// [`SymmetryClass::Irregular`].
+    Irregular,
+}
+
+impl ClassKind {
+    /// Every kind.
+    pub const ALL: [ClassKind; 4] = [ClassKind::Revolute, ClassKind::KeyRegion, ClassKind::Prismatic, ClassKind::Irregular];
+
+    /// The name it is written with (`revolute`, `key_region`, `prismatic`, `irregular`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ClassKind::Revolute => "revolute",
+            ClassKind::KeyRegion => "key_region",
+            ClassKind::Prismatic => "prismatic",
+            ClassKind::Irregular => "irregular",
+        }
+    }
+}
+
+impl std::str::FromStr for ClassKind {
+    type Err = String;
+    /// Parses a name; the error lists the names.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        ClassKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = ClassKind::ALL.iter().map(|k| k.name()).collect();
+            format!("`{s}` is not a symmetry class (the classes are {})", names.join(", "))
+        })
+    }
+}
 
 /// The symmetry class of an object, from its footprint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -126,14 +164,18 @@ pub enum SymmetryClass {
 }
 
 impl SymmetryClass {
-    /// The name the class is written with (one of [`SYMMETRY_CLASS_NAMES`]).
-    pub fn name(&self) -> &'static str {
+    /// The class without its parameters.
+    pub fn kind(&self) -> ClassKind {
         match self {
-            SymmetryClass::Revolute => SYMMETRY_CLASS_NAMES[0],
-            SymmetryClass::KeyRegion => SYMMETRY_CLASS_NAMES[1],
-            SymmetryClass::Prismatic { .. } => SYMMETRY_CLASS_NAMES[2],
-            SymmetryClass::Irregular => SYMMETRY_CLASS_NAMES[3],
+            SymmetryClass::Revolute => ClassKind::Revolute,
+            SymmetryClass::KeyRegion => ClassKind::KeyRegion,
+            SymmetryClass::Prismatic { .. } => ClassKind::Prismatic,
+            SymmetryClass::Irregular => ClassKind::Irregular,
         }
+    }
+    /// The name the class is written with ([`ClassKind::name`]).
+    pub fn name(&self) -> &'static str {
+        self.kind().name()
     }
 }
 
@@ -367,11 +409,15 @@ mod tests {
     fn class_names_are_the_serialised_names() {
         let classes =
             [SymmetryClass::Revolute, SymmetryClass::KeyRegion, SymmetryClass::Prismatic { sides: 3 }, SymmetryClass::Irregular];
-        for (c, name) in classes.iter().zip(SYMMETRY_CLASS_NAMES) {
+        for (c, kind) in classes.iter().zip(ClassKind::ALL) {
+            let name = kind.name();
             assert_eq!(serde_json::to_value(c).unwrap()["class"], name);
-            assert_eq!(c.name(), name);
+            assert_eq!(serde_json::to_value(kind).unwrap(), name);
+            assert_eq!((c.kind(), c.name()), (kind, name));
+            assert_eq!(name.parse::<ClassKind>(), Ok(kind));
             let back: SymmetryClass = serde_json::from_value(serde_json::to_value(c).unwrap()).unwrap();
             assert_eq!(back, *c);
         }
+        assert!("teapot".parse::<ClassKind>().unwrap_err().contains("key_region"));
     }
 }
