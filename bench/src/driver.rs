@@ -958,7 +958,7 @@ mod tests {
             yaw: Some(yaw.rem_euclid(std::f32::consts::TAU)),
             yaw_period: std::f32::consts::TAU,
             protrusion_points: 0,
-            cloud_from_object: pipeline::pose::RigidPose::IDENTITY,
+            cloud_from_object: scenes::Pose::IDENTITY,
             h_std: 0.1,
             alpha: 1.0,
         };

@@ -24,40 +24,9 @@ use crate::error::{PipelineError, Result};
 use crate::segment::{DeskPlane, Segment};
 use circle::{Circle, fit_kasa, fit_robust};
 use glam::{Quat, Vec2, Vec3};
+use scenes::Pose;
 use serde::Serialize;
 use std::f32::consts::TAU;
-
-/// A rigid transform `a_from_b`: rotation (unit quaternion, x y z w) then translation (m).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
-pub struct RigidPose {
-    /// Rotation, unit quaternion `[x, y, z, w]`.
-    pub rotation: Quat,
-    /// Translation, m.
-    pub translation: Vec3,
-}
-
-impl RigidPose {
-    /// The identity.
-    pub const IDENTITY: RigidPose = RigidPose { rotation: Quat::IDENTITY, translation: Vec3::ZERO };
-    /// Maps a point from frame b to frame a.
-    pub fn transform_point(&self, p: Vec3) -> Vec3 {
-        self.rotation * p + self.translation
-    }
-    /// Maps a direction from frame b to frame a.
-    pub fn transform_vector(&self, v: Vec3) -> Vec3 {
-        self.rotation * v
-    }
-    /// The inverse transform, `b_from_a`.
-    pub fn inverse(&self) -> RigidPose {
-        let r = self.rotation.inverse();
-        RigidPose { rotation: r, translation: -(r * self.translation) }
-    }
-    /// The rotation's yaw about `z`, radians (meaningful when the rotation is about `z`).
-    pub fn yaw(&self) -> f32 {
-        let x = self.rotation * Vec3::X;
-        x.y.atan2(x.x)
-    }
-}
 
 /// Parameters of the pose estimation (lengths in m).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
@@ -202,7 +171,7 @@ pub struct ObjectPose {
     /// Points of the key region (protrusion) used for the direction.
     pub protrusion_points: usize,
     /// Object (canonical, unscaled) frame → cloud frame.
-    pub cloud_from_object: RigidPose,
+    pub cloud_from_object: Pose,
     /// Prior's standard height, m.
     pub h_std: f32,
     /// Scale into the prior's canonical frame, `h_std / d_max`.
@@ -389,7 +358,7 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
         yaw,
         yaw_period: period,
         protrusion_points,
-        cloud_from_object: RigidPose { rotation, translation: position },
+        cloud_from_object: Pose { rotation, translation: position },
         h_std: config.h_std,
         alpha: config.h_std / height,
     })

@@ -12,8 +12,8 @@
 //! cloud whose desk top is `z = 0`, the desk frame is the world frame.
 use crate::cloud::local_pca;
 use crate::error::{PipelineError, Result};
-use crate::pose::RigidPose;
 use glam::{Mat3, Quat, Vec2, Vec3};
+use scenes::Pose;
 use serde::Serialize;
 
 /// Parameters of the RANSAC desk fit.
@@ -65,7 +65,7 @@ pub struct DeskPlane {
     /// RMS distance of the inliers to the plane, m.
     pub rms: f32,
     /// Desk frame → cloud frame (see the module documentation).
-    pub cloud_from_desk: RigidPose,
+    pub cloud_from_desk: Pose,
 }
 
 /// Counter-based uniform integer in `[0, n)` (SplitMix64 finaliser over seed and counters).
@@ -89,7 +89,7 @@ impl DeskPlane {
         };
         let y = n.cross(x);
         let rotation = Quat::from_mat3(&Mat3::from_cols(x, y, n)).normalize();
-        DeskPlane { normal: n, offset, inliers, rms, cloud_from_desk: RigidPose { rotation, translation: -offset * n } }
+        DeskPlane { normal: n, offset, inliers, rms, cloud_from_desk: Pose { rotation, translation: -offset * n } }
     }
     /// Signed height of `p` above the plane, m.
     pub fn height(&self, p: Vec3) -> f32 {
