@@ -10,4 +10,6 @@ cargo fmt --all --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 # colmap was just installed: its end-to-end test must run, not skip.
 export GLASSGRASP_REQUIRE_COLMAP=1
+# So was lavapipe: the wgpu backend's tests must find a Vulkan adapter, not skip.
+export GLASSGRASP_REQUIRE_GPU=1
 cargo test --workspace --locked "$@"

@@ -1,8 +1,11 @@
-//! `glassgrasp nerf`: train the CPU NeRF on a `transforms.json`, evaluate held-out views, and
-//! extract the density point cloud.
+//! `glassgrasp nerf`: train the NeRF (on the CPU, or on a GPU through the wgpu backend) on a
+//! `transforms.json`, evaluate held-out views, and extract the density point cloud.
 use crate::progress::Progress;
 use anyhow::{Context, bail};
-use pipeline::nerf::{self, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, Trainer, ViewMetrics, checkpoint};
+use pipeline::nerf::{
+    self, Backend, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, RadianceField, Trainer, TrainingBackend, ViewMetrics,
+    checkpoint,
+};
 use pipeline::stage_file::StageFile;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -65,6 +68,11 @@ struct TrainArgs {
     /// Save a checkpoint every this many steps (0: only at the end).
     #[arg(long, default_value_t = 0)]
     save_every: u64,
+    /// Where to train (and render the held-out views): `auto` (a GPU through wgpu where there is
+    /// one, else the CPU), `cpu`, or `wgpu` (any Vulkan adapter, a CPU one such as lavapipe
+    /// included).
+    #[arg(long, default_value = "auto")]
+    backend: Backend,
     /// Print one line per this many steps (step, training seconds, batch loss and PSNR, distortion, rays,
     /// samples, grid occupancy; 0: none), for studying convergence.
     #[arg(long, default_value_t = 0)]
@@ -92,6 +100,9 @@ struct EvalArgs {
     /// `<out>/reference.json`).
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// Where the views are rendered: `auto`, `cpu` or `wgpu` (as for `nerf train`).
+    #[arg(long, default_value = "auto")]
+    backend: Backend,
 }
 
 #[derive(clap::Args)]
@@ -99,6 +110,9 @@ struct CloudArgs {
     /// Checkpoint written by `nerf train`.
     #[arg(long)]
     model: PathBuf,
+    /// Where the model is queried: `auto`, `cpu` or `wgpu` (as for `nerf train`).
+    #[arg(long, default_value = "auto")]
+    backend: Backend,
     /// Density threshold σ, 1/m; several, comma-separated (`3,10,30`), make one cloud each from
     /// one query of the grid.
     #[arg(long, value_delimiter = ',', required = true)]
@@ -197,8 +211,10 @@ pub struct TrainReport {
     pub share_adam: f64,
     /// … in occupancy-grid updates.
     pub share_grid: f64,
-    /// Threads trained on.
+    /// Threads of the host.
     pub threads: usize,
+    /// What trained: `cpu (N threads)` or `wgpu on <adapter>`.
+    pub device: String,
     /// Occupied share of the occupancy grid at the end.
     pub occupancy: f32,
     /// Held-out evaluations during training.
@@ -220,7 +236,7 @@ pub struct TrainReport {
 
 impl StageFile for TrainReport {
     const NAME: &'static str = "train.json";
-    const FORMAT_VERSION: u32 = 1;
+    const FORMAT_VERSION: u32 = 2;
 }
 
 /// A held-out view scored against its clean reference.
@@ -236,7 +252,8 @@ pub struct ReferenceScore {
 }
 
 fn score(
-    trainer: &Trainer,
+    field: &dyn RadianceField,
+    grid: &nerf::OccupancyGrid,
     data: &Dataset,
     views: &[usize],
     glass: &[u16],
@@ -250,7 +267,7 @@ fn score(
     let mut res = Vec::new();
     for &v in views {
         let view = &data.views[v];
-        let r = nerf::render_view_bg(&trainer.model, &trainer.grid, &view.camera, transparent.then_some(bg));
+        let r = nerf::render_view_bg(field, grid, &view.camera, transparent.then_some(bg));
         if let Some(dir) = out {
             let name = &view.camera.name;
             nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
@@ -277,7 +294,7 @@ fn score(
                 noise_psnr: nerf::psnr(&noisy, &clean),
             });
         }
-        res.push(nerf::evaluate(&r, view, glass, bg, &trainer.model.region)?);
+        res.push(nerf::evaluate(&r, view, glass, bg, &field.model().region)?);
     }
     Ok(res)
 }
@@ -296,7 +313,8 @@ fn load_reference(path: Option<&Path>, data: &Dataset, held_out: &[usize]) -> an
 /// [`score`] on the held-out views with renders into `out`, and against the clean references
 /// (from [`load_reference`]) when given.
 fn score_held_out(
-    trainer: &Trainer,
+    field: &dyn RadianceField,
+    grid: &nerf::OccupancyGrid,
     data: &Dataset,
     held_out: &[usize],
     glass: &[u16],
@@ -304,7 +322,7 @@ fn score_held_out(
     reference: Option<&Dataset>,
 ) -> anyhow::Result<(Vec<ViewMetrics>, Vec<ReferenceScore>)> {
     let mut scores = Vec::new();
-    let metrics = score(trainer, data, held_out, glass, Some(out), reference.map(|r| (r, &mut scores)))?;
+    let metrics = score(field, grid, data, held_out, glass, Some(out), reference.map(|r| (r, &mut scores)))?;
     if reference.is_some() {
         for r in &scores {
             println!(
@@ -333,7 +351,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (train_views, held_out) = data.split(a.holdout_every);
     let reference = load_reference(a.reference.as_deref(), &data, &held_out)?;
-    let mut trainer = match &a.resume {
+    let trainer = match &a.resume {
         Some(ckpt) => {
             let t = checkpoint::load(ckpt)?;
             t.check_data(&data)?;
@@ -368,6 +386,8 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         trainer.model.encoding.params.len(),
         rayon::current_num_threads()
     );
+    let mut trainer = open_backend(a.backend, trainer, &data)?;
+    println!("training on {}", trainer.describe());
     let template = "{bar:30} {pos}/{len} [{elapsed}] {msg}";
     let bar = if steps != u64::MAX {
         Progress::new("nerf train", steps, "steps", template)
@@ -404,7 +424,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
                     s.distortion,
                     s.rays,
                     s.samples,
-                    trainer.grid.occupancy()
+                    trainer.grid().occupancy()
                 )
             });
         }
@@ -415,7 +435,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
                 "loss {l:.5} PSNR {:.2} dB {:.0} k samples/s occ {:.3}",
                 -10.0 * l.max(1e-10).log10(),
                 recent.0 as f64 / recent.1.max(1e-9) / 1e3,
-                trainer.grid.occupancy()
+                trainer.grid().occupancy()
             ));
             recent = (0, 0.0);
         }
@@ -426,10 +446,12 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         }
         while eval_at.first().is_some_and(|t| train_s >= *t) {
             let views: Vec<usize> = held_out.iter().copied().take(3).collect();
-            let m = score(&trainer, &data, &views, &a.glass_ids, None, None)?;
+            // On the CPU (a few views; the GPU's field would mean another upload each time).
+            let synced = trainer.synced()?;
+            let m = score(&synced.model, &synced.grid, &data, &views, &a.glass_ids, None, None)?;
             let p = EvalPoint {
                 train_seconds: train_s,
-                step: trainer.step,
+                step: synced.step,
                 views: m.len(),
                 psnr: mean(m.iter().map(|x| x.psnr)).unwrap_or(f32::NAN),
                 ssim: mean(m.iter().map(|x| x.ssim)).unwrap_or(f32::NAN),
@@ -442,13 +464,16 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             eval_at.remove(0);
         }
         if a.save_every > 0 && done.is_multiple_of(a.save_every) {
-            checkpoint::save(&trainer, &ckpt)?;
+            checkpoint::save(trainer.synced()?, &ckpt)?;
         }
     }
     bar.finish();
-    checkpoint::save(&trainer, &ckpt)?;
+    let device = trainer.describe();
+    let trainer = trainer.synced()?;
+    checkpoint::save(trainer, &ckpt)?;
+    let field = open_field(a.backend, &trainer.model)?;
     let (metrics, reference_scores) =
-        score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out.join("eval"), reference.as_ref())?;
+        score_held_out(field.get(), &trainer.grid, &data, &held_out, &a.glass_ids, &a.out.join("eval"), reference.as_ref())?;
     for m in &metrics {
         println!(
             "{:<14} PSNR {:6.2} dB  SSIM {:.3}  depth MAE glass {}  opaque {}",
@@ -474,6 +499,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         share_adam: totals[4] / total,
         share_grid: totals[5] / total,
         threads: rayon::current_num_threads(),
+        device,
         occupancy: trainer.grid.occupancy(),
         eval_at: eval_points,
         mean_psnr: mean(metrics.iter().map(|m| m.psnr)),
@@ -500,6 +526,77 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The trainer on the backend `choice` names (see [`Backend`]).
+fn open_backend(choice: Backend, trainer: Trainer, data: &Dataset) -> anyhow::Result<Box<dyn TrainingBackend>> {
+    #[cfg(feature = "wgpu")]
+    {
+        use gpu::{AdapterChoice, GpuTrainer};
+        let adapter = match choice {
+            Backend::Cpu => return Ok(Box::new(trainer)),
+            Backend::Wgpu => AdapterChoice::Any,
+            Backend::Auto => AdapterChoice::HardwareOnly,
+        };
+        match gpu::GpuContext::new(adapter) {
+            Ok(ctx) => Ok(Box::new(GpuTrainer::on(ctx, trainer, data).context("the wgpu NeRF backend")?)),
+            Err(e) if choice == Backend::Auto => {
+                println!("no GPU for the NeRF ({e}); training on the CPU");
+                Ok(Box::new(trainer))
+            }
+            Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
+        }
+    }
+    #[cfg(not(feature = "wgpu"))]
+    {
+        let _ = data;
+        match choice {
+            Backend::Cpu | Backend::Auto => Ok(Box::new(trainer)),
+            Backend::Wgpu => bail!(
+                "`--backend wgpu`: this glassgrasp was built without the `wgpu` feature (cargo build -p bench --features wgpu)"
+            ),
+        }
+    }
+}
+
+/// The radiance field renders and clouds are computed with: the CPU model, or its parameters on
+/// a GPU (see [`open_field`]).
+enum Field<'a> {
+    Cpu(&'a nerf::NerfModel),
+    #[cfg(feature = "wgpu")]
+    Gpu(Box<gpu::GpuField>),
+}
+
+impl Field<'_> {
+    fn get(&self) -> &dyn RadianceField {
+        match self {
+            Field::Cpu(m) => *m,
+            #[cfg(feature = "wgpu")]
+            Field::Gpu(g) => g.as_ref(),
+        }
+    }
+}
+
+/// `model` as the field the backend `choice` names (`auto`: a GPU if there is one).
+fn open_field(choice: Backend, model: &nerf::NerfModel) -> anyhow::Result<Field<'_>> {
+    #[cfg(feature = "wgpu")]
+    {
+        let adapter = match choice {
+            Backend::Cpu => return Ok(Field::Cpu(model)),
+            Backend::Wgpu => gpu::AdapterChoice::Any,
+            Backend::Auto => gpu::AdapterChoice::HardwareOnly,
+        };
+        match gpu::GpuContext::new(adapter) {
+            Ok(ctx) => Ok(Field::Gpu(Box::new(gpu::GpuField::on(ctx, model).context("the wgpu radiance field")?))),
+            Err(_) if choice == Backend::Auto => Ok(Field::Cpu(model)),
+            Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
+        }
+    }
+    #[cfg(not(feature = "wgpu"))]
+    match choice {
+        Backend::Cpu | Backend::Auto => Ok(Field::Cpu(model)),
+        Backend::Wgpu => bail!("`--backend wgpu`: this glassgrasp was built without the `wgpu` feature"),
+    }
+}
+
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
     if a.holdout_every == 0 {
         bail!(
@@ -511,7 +608,9 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (_, held_out) = data.split(a.holdout_every);
     let clean = load_reference(a.reference.as_deref(), &data, &held_out)?;
-    let (metrics, reference) = score_held_out(&trainer, &data, &held_out, &a.glass_ids, &a.out, clean.as_ref())?;
+    let field = open_field(a.backend, &trainer.model)?;
+    let (metrics, reference) =
+        score_held_out(field.get(), &trainer.grid, &data, &held_out, &a.glass_ids, &a.out, clean.as_ref())?;
     for m in &metrics {
         println!("{:<14} PSNR {:6.2} dB  SSIM {:.3}", m.view, m.psnr, m.ssim);
     }
@@ -531,6 +630,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
         pipeline::cloud::ply::check_output_file(Path::new(&a.out.replace("{sigma}", &sigma.to_string())))?;
     }
     let trainer = checkpoint::load(&a.model)?;
+    let field = open_field(a.backend, &trainer.model)?;
     if a.extraction == Extraction::Rays {
         let t = Instant::now();
         for sigma in &a.sigma {
@@ -542,7 +642,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
                 max_see_through: a.max_see_through,
                 min_view_share: a.min_view_share,
             };
-            let cloud = nerf::ray_cloud(&trainer.model, &trainer.grid, &trainer.cameras, &cfg)?;
+            let cloud = nerf::ray_cloud(field.get(), &trainer.grid, &trainer.cameras, &cfg)?;
             let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
             pipeline::cloud::write_ply(&out, &cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
             println!("{} points where a training ray first crosses σ = {sigma} /m; wrote {}", cloud.len(), out.display());
@@ -557,7 +657,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let t = Instant::now();
-    let clouds = nerf::density_clouds(&trainer.model, &trainer.grid, &trainer.cameras, &cfg, &a.sigma)?;
+    let clouds = nerf::density_clouds(field.get(), &trainer.grid, &trainer.cameras, &cfg, &a.sigma)?;
     for (sigma, cloud) in a.sigma.iter().zip(&clouds) {
         let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
         pipeline::cloud::write_ply(&out, cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;

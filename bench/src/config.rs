@@ -102,6 +102,10 @@ pub struct NerfBudget {
     /// Further thresholds (1/m) whose clouds, by both extractions, are scored for the
     /// completeness-vs-σ plot (no grasping); empty: none.
     pub sigma_sweep: Vec<f32>,
+    /// Where the NeRF trains (`nerf train --backend`): `auto` (a GPU through wgpu where there is
+    /// one, else the CPU), `cpu` or `wgpu`. The two backends draw different rays, so their
+    /// figures agree within run-to-run spread, not bit for bit; `results.json` names the device.
+    pub backend: pipeline::nerf::Backend,
     /// `[nerf.model]`: fields of the NeRF's model and training configuration
     /// (`pipeline::nerf::NerfConfig`, e.g. `target_samples_per_step`, `encoding.log2_table_size`);
     /// missing fields take its defaults.
@@ -117,6 +121,7 @@ impl Default for NerfBudget {
             sigma: 10.0,
             resolution: 256,
             sigma_sweep: Vec::new(),
+            backend: pipeline::nerf::Backend::Auto,
             model: None,
         }
     }

@@ -309,6 +309,8 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             &n.holdout_every.to_string(),
             "--seed",
             &scene.seed.to_string(),
+            "--backend",
+            n.backend.name(),
         ]);
         match n.steps {
             Some(steps) => train.extend(args(&["--steps", &steps.to_string()])),
@@ -336,6 +338,8 @@ fn shared_stages(job: &mut SceneJob, preset: &str, seed: u64) -> anyhow::Result<
             "--visible",
             "--extraction",
             n.extraction.name(),
+            "--backend",
+            n.backend.name(),
             "--out",
             "{dir}/cloud.ply",
         ]);
@@ -408,6 +412,7 @@ fn read_nerf_views(train_dir: &Path) -> anyhow::Result<NerfViews> {
         noise_psnr_db: r.mean_noise_psnr.map(f64::from),
         steps: r.steps,
         samples_per_s: r.samples_per_second,
+        device: r.device,
     })
 }
 
@@ -453,6 +458,8 @@ fn sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::R
                 "--visible",
                 "--extraction",
                 e.name(),
+                "--backend",
+                n.backend.name(),
                 "--out",
                 &out,
             ]))?;

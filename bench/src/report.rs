@@ -245,6 +245,7 @@ fn blocks(r: &Results) -> Vec<Block> {
                     num(v.depth_mae_opaque_mm, 1),
                     v.steps.to_string(),
                     format!("{:.0} k", v.samples_per_s / 1e3),
+                    v.device.clone(),
                 ]
             })
             .collect();
@@ -260,6 +261,7 @@ fn blocks(r: &Results) -> Vec<Block> {
                 "depth MAE opaque (mm)",
                 "steps",
                 "samples/s",
+                "trained on",
             ]
             .map(String::from)
             .to_vec(),

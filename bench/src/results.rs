@@ -116,6 +116,9 @@ pub struct NerfViews {
     pub steps: u64,
     /// Trained samples per second.
     pub samples_per_s: f64,
+    /// What trained (`cpu (2 threads)`, `wgpu on <adapter>`).
+    #[serde(default)]
+    pub device: String,
 }
 
 /// One point of the completeness-vs-σ curve.

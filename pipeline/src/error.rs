@@ -31,6 +31,14 @@ pub enum PipelineError {
         /// Why it was rejected.
         reason: String,
     },
+    /// A compute backend (the wgpu NeRF trainer) failed or refused its input.
+    #[error("{backend} backend: {message}")]
+    Backend {
+        /// The backend, e.g. `wgpu`.
+        backend: String,
+        /// What went wrong, and where.
+        message: String,
+    },
     /// A stage needed points and got none (e.g. an empty cloud, or nothing left after a filter).
     #[error("{what}: the point cloud is empty")]
     EmptyCloud {

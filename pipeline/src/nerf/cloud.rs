@@ -5,12 +5,11 @@
 //! cloud ([`ray_cloud`]): each training ray's first sample above σ, fused over the views by a
 //! multi-view agreement test ([`fuse_crossings`]).
 use super::data::{Aabb, linear_from_srgb};
-use super::model::NerfModel;
+use super::field::RadianceField;
 use super::occupancy::OccupancyGrid;
 use super::render::{Ray, render_rays};
 use crate::cloud::PointCloud;
 use crate::error::{PipelineError, Result};
-use crate::nn::MlpCache;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use scenes::Camera;
@@ -54,13 +53,13 @@ struct FirstHit {
     z: Vec<f32>,
 }
 
-fn first_hits(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, cfg: &DensityCloudConfig) -> FirstHit {
+fn first_hits(field: &dyn RadianceField, grid: &OccupancyGrid, camera: &Camera, cfg: &DensityCloudConfig) -> FirstHit {
     let cam = downscaled(camera, cfg.visibility_downscale.max(1));
     let forward = cam.world_from_camera.transform_vector(Vec3::Z);
     let rays: Vec<Ray> = (0..cam.width * cam.height)
         .map(|i| Ray::through_pixel(&cam, Vec2::new((i % cam.width) as f32 + 0.5, (i / cam.width) as f32 + 0.5)))
         .collect();
-    let res = render_rays(model, grid, &rays, Some(Vec3::ZERO), cfg.first_hit_weight);
+    let res = render_rays(field, grid, &rays, Some(Vec3::ZERO), cfg.first_hit_weight);
     let z = res.iter().zip(&rays).map(|(r, ray)| r.first_hit.map_or(f32::INFINITY, |t| t * ray.dir.dot(forward))).collect();
     FirstHit { camera: cam, z }
 }
@@ -68,12 +67,12 @@ fn first_hits(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, cfg: &De
 /// The density cloud of a model (world m; colours linear RGB in [0, 1], seen from the nearest
 /// training camera). `cameras` are needed only with `visible_only`.
 pub fn density_cloud(
-    model: &NerfModel,
+    field: &dyn RadianceField,
     grid: &OccupancyGrid,
     cameras: &[Camera],
     cfg: &DensityCloudConfig,
 ) -> Result<PointCloud> {
-    let mut clouds = density_clouds(model, grid, cameras, cfg, &[cfg.sigma])?;
+    let mut clouds = density_clouds(field, grid, cameras, cfg, &[cfg.sigma])?;
     Ok(clouds.remove(0))
 }
 
@@ -81,7 +80,7 @@ pub fn density_cloud(
 /// with that σ (`cfg.sigma` itself is not used): the grid is queried, the visibility images
 /// rendered and the colours computed once for all of them.
 pub fn density_clouds(
-    model: &NerfModel,
+    field: &dyn RadianceField,
     grid: &OccupancyGrid,
     cameras: &[Camera],
     cfg: &DensityCloudConfig,
@@ -106,6 +105,7 @@ pub fn density_clouds(
         return Err(PipelineError::invalid("cameras", "visible_only needs at least one camera"));
     }
     let lowest = sigmas.iter().copied().fold(f32::INFINITY, f32::min);
+    let model = field.model();
     let ext = model.region.extent();
     let h = ext.max_element() / cfg.resolution as f32;
     let dims = (ext / h).ceil().as_uvec3().max(glam::UVec3::ONE);
@@ -118,11 +118,11 @@ pub fn density_clouds(
             .map(|i| model.region.min + Vec3::new((i % nx) as f32 + 0.5, (i / nx) as f32 + 0.5, z as f32 + 0.5) * h)
             .filter(|p| model.region.contains(*p))
             .collect();
-        let sigma = model.query_density(&slab);
+        let sigma = field.density(&slab);
         kept.extend(slab.iter().zip(&sigma).filter(|(_, s)| **s > lowest).map(|(p, s)| (*p, *s)));
     }
     if cfg.visible_only {
-        let hits: Vec<FirstHit> = cameras.iter().map(|c| first_hits(model, grid, c, cfg)).collect();
+        let hits: Vec<FirstHit> = cameras.iter().map(|c| first_hits(field, grid, c, cfg)).collect();
         kept = kept
             .into_par_iter()
             .filter(|(p, _)| {
@@ -138,7 +138,7 @@ pub fn density_clouds(
             .collect();
     }
     let points: Vec<Vec3> = kept.iter().map(|(p, _)| *p).collect();
-    let colors = point_colors(model, &points, cameras);
+    let colors = point_colors(field, &points, cameras);
     Ok(sigmas
         .iter()
         .map(|&s| {
@@ -150,7 +150,7 @@ pub fn density_clouds(
 }
 
 /// Colour (linear RGB) of each point seen from the nearest camera (or from above without cameras).
-fn point_colors(model: &NerfModel, points: &[Vec3], cameras: &[Camera]) -> Vec<Vec3> {
+fn point_colors(field: &dyn RadianceField, points: &[Vec3], cameras: &[Camera]) -> Vec<Vec3> {
     if points.is_empty() {
         return Vec::new();
     }
@@ -162,17 +162,9 @@ fn point_colors(model: &NerfModel, points: &[Vec3], cameras: &[Camera]) -> Vec<V
         })
         .collect();
     let mut colors = Vec::with_capacity(points.len());
-    let mut cache = super::model::SampleCache::default();
     for (pc, dc) in points.chunks(1 << 15).zip(dirs.chunks(1 << 15)) {
-        cache.density = MlpCache::default();
-        model.forward(pc, dc, &mut cache);
-        colors.extend(
-            cache
-                .color
-                .output
-                .chunks(3)
-                .map(|c| Vec3::new(linear_from_srgb(c[0]), linear_from_srgb(c[1]), linear_from_srgb(c[2]))),
-        );
+        let (_, rgb) = field.radiance(pc, dc);
+        colors.extend(rgb.chunks(3).map(|c| Vec3::new(linear_from_srgb(c[0]), linear_from_srgb(c[1]), linear_from_srgb(c[2]))));
     }
     colors
 }
@@ -248,7 +240,8 @@ fn downscaled(camera: &Camera, factor: u32) -> Camera {
 /// Ray parameter (m) of each ray's first sample with σ above `sigma` inside the model's bound,
 /// marched through the occupancy grid at the model's step with the same half-step offset as
 /// [`render_rays`]; `None` where no sample reaches it.
-pub fn first_crossings(model: &NerfModel, grid: &OccupancyGrid, rays: &[Ray], sigma: f32) -> Vec<Option<f32>> {
+pub fn first_crossings(field: &dyn RadianceField, grid: &OccupancyGrid, rays: &[Ray], sigma: f32) -> Vec<Option<f32>> {
+    let model = field.model();
     let dt = model.step_size();
     let max = model.config.max_samples_per_ray;
     let round = 16usize;
@@ -280,7 +273,7 @@ pub fn first_crossings(model: &NerfModel, grid: &OccupancyGrid, rays: &[Ray], si
             .zip(&marched)
             .flat_map(|(&i, (ts, _))| ts.iter().map(move |&t| rays[i].origin + t * rays[i].dir))
             .collect();
-        let sigmas = if points.is_empty() { Vec::new() } else { model.query_density(&points) };
+        let sigmas = if points.is_empty() { Vec::new() } else { field.density(&points) };
         let mut k = 0;
         for (&i, (ts, t_next)) in active.iter().zip(&marched) {
             let s = &mut state[i];
@@ -395,7 +388,13 @@ pub fn fuse_crossings(views: &[CrossingView], region: &Aabb, cfg: &RayCloudConfi
 /// first sample with σ > `sigma` ([`first_crossings`]), fused by [`fuse_crossings`] (a multi-view
 /// consistency test that drops what a single view's rays invent). World m; colours as
 /// [`density_cloud`]'s.
-pub fn ray_cloud(model: &NerfModel, grid: &OccupancyGrid, cameras: &[Camera], cfg: &RayCloudConfig) -> Result<PointCloud> {
+pub fn ray_cloud(
+    field: &dyn RadianceField,
+    grid: &OccupancyGrid,
+    cameras: &[Camera],
+    cfg: &RayCloudConfig,
+) -> Result<PointCloud> {
+    let model = field.model();
     cfg.validate()?;
     if cameras.is_empty() {
         return Err(PipelineError::invalid("cameras", "the per-ray cloud needs at least one training camera"));
@@ -408,13 +407,13 @@ pub fn ray_cloud(model: &NerfModel, grid: &OccupancyGrid, cameras: &[Camera], cf
                 .map(|i| Ray::through_pixel(&camera, Vec2::new((i % camera.width) as f32 + 0.5, (i / camera.width) as f32 + 0.5)))
                 .collect();
             let forward = camera.world_from_camera.transform_vector(Vec3::Z);
-            let hits = first_crossings(model, grid, &rays, cfg.sigma);
+            let hits = first_crossings(field, grid, &rays, cfg.sigma);
             let z = hits.iter().zip(&rays).map(|(h, r)| h.map_or(f32::INFINITY, |t| t * r.dir.dot(forward))).collect();
             CrossingView { camera, z }
         })
         .collect();
     let points = fuse_crossings(&views, &model.region, cfg);
-    let colors = point_colors(model, &points, cameras);
+    let colors = point_colors(field, &points, cameras);
     Ok(PointCloud { points, colors, normals: Vec::new() })
 }
 

@@ -4,6 +4,8 @@
 //! [`train::Trainer`] fits a [`model::NerfModel`] (hash encoding, density and colour MLPs from
 //! [`crate::nn`]) with an [`occupancy::OccupancyGrid`] for empty-space skipping →
 //! [`checkpoint`] saves/resumes it → [`render`] renders held-out views that [`eval`] scores →
+//! (rendering and the clouds read the model through [`field::RadianceField`], which the wgpu
+//! backend also implements) →
 //! [`cloud::density_cloud`] thresholds σ on a grid into a [`crate::PointCloud`], or
 //! [`cloud::ray_cloud`] keeps each training ray's first crossing of σ where other views agree
 //! (Dex-NeRF's extraction).
@@ -14,6 +16,7 @@ pub mod checkpoint;
 pub mod cloud;
 pub mod data;
 pub mod eval;
+pub mod field;
 pub mod model;
 pub mod occupancy;
 pub mod render;
@@ -24,7 +27,8 @@ pub use cloud::{
 };
 pub use data::{Aabb, Dataset, LoadOptions, View};
 pub use eval::{ViewMetrics, evaluate, psnr, ssim};
+pub use field::RadianceField;
 pub use model::{BackgroundMode, ColorLoss, NerfConfig, NerfModel, OccupancyConfig};
 pub use occupancy::OccupancyGrid;
 pub use render::{Ray, RenderedView, render_view, render_view_bg};
-pub use train::{StepStats, Trainer};
+pub use train::{Backend, StepStats, Trainer, TrainingBackend};

@@ -70,24 +70,36 @@ impl OccupancyGrid {
     }
 
     /// One update at training step `step`: decays every cell, takes the maximum with σ at one
-    /// random point per cell (drawn from `seed`, `step`, the cell), then rethresholds. While
+    /// random point per cell ([`Self::update_points`]), then rethresholds. While
     /// `step < warmup_steps` every cell stays occupied.
     pub fn update(&mut self, model: &NerfModel, config: &OccupancyConfig, step: u64, seed: u64) {
+        let sigma = model.query_density(&self.update_points(step, seed));
+        self.apply_update(&sigma, config, model.step_size(), step);
+    }
+
+    /// The points (world m) an update at `step` queries: one per cell, uniformly inside it,
+    /// drawn from `seed`, `step` and the cell; cell order.
+    pub fn update_points(&self, step: u64, seed: u64) -> Vec<Vec3> {
         let r = self.resolution;
         let size = self.bound.extent() / r as f32;
-        let points: Vec<Vec3> = (0..self.density.len())
+        (0..self.density.len())
             .map(|c| {
                 let (x, y, z) = (c % r, (c / r) % r, c / (r * r));
                 let j = Vec3::from_array(std::array::from_fn(|d| scenes::rng::uniform(seed, &[0x0cc, step, c as u64, d as u64])));
                 self.bound.min + (Vec3::new(x as f32, y as f32, z as f32) + j) * size
             })
-            .collect();
-        let sigma = model.query_density(&points);
-        for (d, s) in self.density.iter_mut().zip(&sigma) {
+            .collect()
+    }
+
+    /// The rest of an update from σ (1/m) at [`Self::update_points`]: decay, maximum, rethreshold
+    /// (`step_size` in m: the model's marching step).
+    pub fn apply_update(&mut self, sigma: &[f32], config: &OccupancyConfig, step_size: f32, step: u64) {
+        assert_eq!(sigma.len(), self.density.len(), "OccupancyGrid::apply_update: one σ per cell");
+        for (d, s) in self.density.iter_mut().zip(sigma) {
             *d = (*d * config.decay).max(*s);
         }
         self.updates += 1;
-        self.rethreshold(config, model.step_size(), step);
+        self.rethreshold(config, step_size, step);
     }
 
     /// Recomputes the bitfield from the densities: occupied where σ·Δt > min(threshold, mean σ·Δt),

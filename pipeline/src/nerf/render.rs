@@ -5,7 +5,8 @@
 //! first sample that brings T below `min_transmittance` (early ray termination); the gradient is
 //! the exact gradient of that truncated sum:
 //! ∂C/∂cᵢ = wᵢ and ∂C/∂σᵢ = δ·(Tᵢ₊₁cᵢ − Sᵢ) with Sᵢ = Σₖ>ᵢ wₖcₖ + T_end·bg.
-use super::model::{BackgroundMode, NerfModel, SampleCache};
+use super::field::RadianceField;
+use super::model::BackgroundMode;
 use super::occupancy::OccupancyGrid;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -199,12 +200,13 @@ pub struct RayRender {
 /// model trained with [`BackgroundMode::Random`]). `first_hit_weight` is the weight a sample
 /// needs to count as the ray's first high-weight sample.
 pub fn render_rays(
-    model: &NerfModel,
+    field: &dyn RadianceField,
     grid: &OccupancyGrid,
     rays: &[Ray],
     bg: Option<Vec3>,
     first_hit_weight: f32,
 ) -> Vec<RayRender> {
+    let model = field.model();
     let dt = model.step_size();
     let min_t = model.config.min_transmittance;
     let max = model.config.max_samples_per_ray;
@@ -215,9 +217,7 @@ pub fn render_rays(
             Some(c) => vec![c; chunk_rays.len()],
             None if model.config.background == BackgroundMode::Learned => {
                 let dirs: Vec<[f32; 3]> = chunk_rays.iter().map(|r| r.dir.to_array()).collect();
-                let mut c = crate::nn::MlpCache::default();
-                model.background_forward(&dirs, &mut c);
-                c.output.chunks(3).map(Vec3::from_slice).collect()
+                field.background(&dirs).chunks(3).map(Vec3::from_slice).collect()
             }
             None => vec![Vec3::ZERO; chunk_rays.len()],
         };
@@ -250,7 +250,6 @@ pub fn render_rays(
                 }
             })
             .collect();
-        let mut cache = SampleCache::default();
         loop {
             let active: Vec<usize> = (0..states.len()).filter(|&i| !states[i].done).collect();
             if active.is_empty() {
@@ -274,20 +273,18 @@ pub fn render_rays(
                     dirs.push(r.dir.to_array());
                 }
             }
-            if !points.is_empty() {
-                model.forward(&points, &dirs, &mut cache);
-            }
+            let (sigma, rgb) = field.radiance(&points, &dirs);
             let mut k = 0;
             for (&i, (ts, t_next)) in active.iter().zip(&marched) {
                 let s = &mut states[i];
                 for &t in ts {
                     if s.trans >= min_t {
-                        let alpha = 1.0 - (-cache.sigma[k] * dt).exp();
+                        let alpha = 1.0 - (-sigma[k] * dt).exp();
                         let w = s.trans * alpha;
                         if s.first.is_none() && w > first_hit_weight {
                             s.first = Some(t);
                         }
-                        let c = &cache.color.output[3 * k..3 * k + 3];
+                        let c = &rgb[3 * k..3 * k + 3];
                         s.color += w * Vec3::new(c[0], c[1], c[2]);
                         s.depth += w * t;
                         s.trans *= 1.0 - alpha;
@@ -329,17 +326,17 @@ pub struct RenderedView {
 }
 
 /// Renders a whole camera image through the pixel centres in front of the fixed colour `bg`.
-pub fn render_view(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, bg: Vec3) -> RenderedView {
-    render_view_bg(model, grid, camera, Some(bg))
+pub fn render_view(field: &dyn RadianceField, grid: &OccupancyGrid, camera: &Camera, bg: Vec3) -> RenderedView {
+    render_view_bg(field, grid, camera, Some(bg))
 }
 
 /// Renders a whole camera image through the pixel centres; `bg` as in [`render_rays`].
-pub fn render_view_bg(model: &NerfModel, grid: &OccupancyGrid, camera: &Camera, bg: Option<Vec3>) -> RenderedView {
+pub fn render_view_bg(field: &dyn RadianceField, grid: &OccupancyGrid, camera: &Camera, bg: Option<Vec3>) -> RenderedView {
     let (w, h) = (camera.width, camera.height);
     let forward = camera.world_from_camera.transform_vector(Vec3::Z);
     let rays: Vec<Ray> =
         (0..w * h).map(|i| Ray::through_pixel(camera, Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5))).collect();
-    let res = render_rays(model, grid, &rays, bg, 0.5);
+    let res = render_rays(field, grid, &rays, bg, 0.5);
     RenderedView {
         width: w,
         height: h,

@@ -388,6 +388,73 @@ impl Trainer {
     }
 }
 
+/// Where a NeRF trains: `auto` takes a real GPU through wgpu where there is one and the CPU
+/// otherwise; `wgpu` also takes a CPU Vulkan device (lavapipe), which is how CI tests it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backend {
+    /// A GPU if there is one, else the CPU.
+    #[default]
+    Auto,
+    /// This crate's [`Trainer`] on the CPU's threads.
+    Cpu,
+    /// The wgpu compute backend (the `gpu` crate) on any Vulkan adapter.
+    Wgpu,
+}
+
+impl Backend {
+    /// Every backend, in the order of their names in messages.
+    pub const ALL: [Backend; 3] = [Backend::Auto, Backend::Cpu, Backend::Wgpu];
+
+    /// The name in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Auto => "auto",
+            Backend::Cpu => "cpu",
+            Backend::Wgpu => "wgpu",
+        }
+    }
+}
+
+impl std::str::FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Backend, String> {
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| format!("unknown NeRF backend `{s}` (one of {})", Backend::ALL.map(Backend::name).join(", ")))
+    }
+}
+
+/// What trains a NeRF step by step: the CPU [`Trainer`] itself, or a backend that keeps one as
+/// the mirror of its state (the wgpu trainer of the `gpu` crate). Evaluation, checkpoints and
+/// clouds read the mirror after [`Self::synced`].
+pub trait TrainingBackend {
+    /// The device, e.g. `cpu (2 threads)` or the GPU adapter's name.
+    fn describe(&self) -> String;
+    /// One training step (see [`Trainer::step`] for the error contract).
+    fn step(&mut self, data: &Dataset) -> Result<StepStats>;
+    /// The occupancy grid after the last step (cheap: no parameters are read back).
+    fn grid(&self) -> &OccupancyGrid;
+    /// The trainer with the backend's current parameters and optimiser state.
+    fn synced(&mut self) -> Result<&Trainer>;
+}
+
+impl TrainingBackend for Trainer {
+    fn describe(&self) -> String {
+        format!("cpu ({} threads)", rayon::current_num_threads())
+    }
+    fn step(&mut self, data: &Dataset) -> Result<StepStats> {
+        Trainer::step(self, data)
+    }
+    fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+    fn synced(&mut self) -> Result<&Trainer> {
+        Ok(self)
+    }
+}
+
 /// The first entry that is NaN or ±∞ among named tensors: (name, index, value).
 fn first_non_finite<'a>(tensors: impl Iterator<Item = (&'a str, &'a [f32])>) -> Option<(&'a str, usize, f32)> {
     const CH: usize = 4096;

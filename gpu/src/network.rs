@@ -1,0 +1,610 @@
+//! The NeRF's network on the GPU: the hash encoding, the density, colour and background MLPs of a
+//! [`pipeline::nerf::NerfModel`] with their gradients and Adam moments, over activation buffers
+//! of a fixed number of rows. Layouts are the CPU model's (tables entry-major, weights
+//! `n_out × n_in` row-major), so parameters move between the two by plain copies.
+use crate::context::{GpuContext, Kernel, groups, module};
+use crate::error::{GpuError, Result};
+use crate::shaders::{self, Act, AdamDims, DenseDims, GlueDims, HashDims, LevelInfo, SampleRecord};
+use pipeline::nerf::NerfModel;
+use pipeline::nn::{Activation, AdamConfig, AdamState, Mlp, SH_OUTPUTS};
+
+/// Widest layer input or output the dense kernel takes (its weights sit in workgroup memory).
+pub const MAX_LAYER_WIDTH: usize = 64;
+/// Most features per hash-table entry the encoding kernel takes.
+pub const MAX_FEATURES: usize = 8;
+/// Rows per workgroup of the weight gradient's first pass (`GRAD_ROWS` of dense.wgsl).
+const GRAD_ROWS: usize = 256;
+
+/// Every compute pipeline the backend uses, compiled once.
+pub struct Kernels {
+    pub(crate) encode: Kernel,
+    pub(crate) encode_backward: Kernel,
+    /// The dense-layer module; each layer compiles its own pipelines from it (its shape and
+    /// activation are pipeline constants).
+    pub(crate) dense: wgpu::ShaderModule,
+    pub(crate) adam: Kernel,
+    pub(crate) check_finite: Kernel,
+    pub(crate) glue_forward: Kernel,
+    pub(crate) sh_rows: Kernel,
+    pub(crate) density_backward: Kernel,
+    pub(crate) generate: Kernel,
+    pub(crate) composite: Kernel,
+}
+
+impl Kernels {
+    /// Compiles every module; `Err` names the module that failed.
+    pub fn new(ctx: &GpuContext) -> Result<Kernels> {
+        let hash = module(ctx, "hash", &shaders::source("hash"))?;
+        let dense = module(ctx, "dense", &shaders::source("dense"))?;
+        let adam = module(ctx, "adam", &shaders::source("adam"))?;
+        let nerf = module(ctx, "nerf", &shaders::source("nerf"))?;
+        let rays = module(ctx, "rays", &shaders::source("rays"))?;
+        Ok(Kernels {
+            encode: Kernel::new(ctx, &hash, "encode"),
+            encode_backward: Kernel::new(ctx, &hash, "encode_backward"),
+            dense,
+            adam: Kernel::new(ctx, &adam, "adam"),
+            check_finite: Kernel::new(ctx, &adam, "check_finite"),
+            glue_forward: Kernel::new(ctx, &nerf, "density_and_color_input"),
+            sh_rows: Kernel::new(ctx, &nerf, "sh_rows"),
+            density_backward: Kernel::new(ctx, &nerf, "density_backward"),
+            generate: Kernel::new(ctx, &rays, "generate"),
+            composite: Kernel::new(ctx, &rays, "composite"),
+        })
+    }
+}
+
+/// One trainable tensor: parameters, gradient, Adam moments, and its Adam and check dispatches.
+pub struct Tensor {
+    /// Name as the checkpoint names it (`encoding`, `density.0.w`, …).
+    pub name: String,
+    /// Parameters.
+    pub params: wgpu::Buffer,
+    /// Gradient accumulated over a step (f32 bits; the kernels add to it atomically).
+    pub grad: wgpu::Buffer,
+    m: wgpu::Buffer,
+    v: wgpu::Buffer,
+    /// Entries.
+    pub len: usize,
+    sparse: bool,
+    l2: bool,
+    index: u32,
+    uniform: wgpu::Buffer,
+    adam_group: wgpu::BindGroup,
+    check_group: wgpu::BindGroup,
+}
+
+impl Tensor {
+    fn new(ctx: &GpuContext, k: &Kernels, check: &wgpu::Buffer, spec: TensorSpec) -> Tensor {
+        let len = spec.params.len();
+        let params = ctx.upload(&spec.name, spec.params);
+        let grad = ctx.zeroed("grad", 4 * len as u64);
+        let m = ctx.upload("adam.m", &spec.state.m);
+        let v = ctx.upload("adam.v", &spec.state.v);
+        let uniform = ctx.uniform("adam dims", &AdamDims::zeroed_for(len as u32, spec.index));
+        let adam_group = k.adam.bind(ctx, &[(0, &uniform), (1, &params), (2, &grad), (3, &m), (4, &v), (5, check)]);
+        let check_group = k.check_finite.bind(ctx, &[(0, &uniform), (2, &grad), (6, check)]);
+        Tensor {
+            name: spec.name,
+            params,
+            grad,
+            m,
+            v,
+            len,
+            sparse: spec.sparse,
+            l2: spec.l2,
+            index: spec.index,
+            uniform,
+            adam_group,
+            check_group,
+        }
+    }
+
+    /// Records the non-finite check of the gradient.
+    pub fn record_check(&self, k: &Kernels, enc: &mut wgpu::CommandEncoder) {
+        k.check_finite.dispatch(enc, &self.check_group, groups(self.len, 64));
+    }
+
+    /// Writes this step's Adam constants and records the update (which also clears the gradient).
+    pub fn record_adam(&self, ctx: &GpuContext, k: &Kernels, enc: &mut wgpu::CommandEncoder, adam: &AdamConfig, t: u64, l2: f32) {
+        let t = t.max(1);
+        let c1 = 1.0 - adam.beta1.powi(t.min(i32::MAX as u64) as i32);
+        let c2 = 1.0 - adam.beta2.powi(t.min(i32::MAX as u64) as i32);
+        let dims = AdamDims {
+            n: self.len as u32,
+            sparse: self.sparse as u32,
+            tensor: self.index,
+            pad: 0,
+            beta1: adam.beta1,
+            beta2: adam.beta2,
+            epsilon: adam.epsilon,
+            step: adam.lr_at(t) * c2.sqrt() / c1,
+            l2: if self.l2 { l2 } else { 0.0 },
+            pad1: [0.0; 3],
+        };
+        ctx.queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&dims));
+        k.adam.dispatch(enc, &self.adam_group, groups(self.len, 64));
+    }
+
+    /// Parameters and Adam moments back on the host.
+    pub fn download(&self, ctx: &GpuContext) -> Result<(Vec<f32>, AdamState)> {
+        Ok((
+            ctx.download(&self.params, self.len)?,
+            AdamState { m: ctx.download(&self.m, self.len)?, v: ctx.download(&self.v, self.len)? },
+        ))
+    }
+}
+
+impl AdamDims {
+    fn zeroed_for(n: u32, tensor: u32) -> AdamDims {
+        AdamDims { n, sparse: 0, tensor, pad: 0, beta1: 0.0, beta2: 0.0, epsilon: 1.0, step: 0.0, l2: 0.0, pad1: [0.0; 3] }
+    }
+}
+
+/// What a [`Tensor`] is made from.
+struct TensorSpec<'a> {
+    name: String,
+    params: &'a [f32],
+    state: &'a AdamState,
+    sparse: bool,
+    l2: bool,
+    index: u32,
+}
+
+/// One dense layer's pipelines and fixed dispatches.
+struct LayerPass {
+    /// forward, backward, weight_grad, weight_grad_reduce.
+    kernels: [Kernel; 4],
+    forward: wgpu::BindGroup,
+    backward: wgpu::BindGroup,
+    weight_grad: wgpu::BindGroup,
+    weight_grad_reduce: wgpu::BindGroup,
+    /// Workgroups over the rows (64 per workgroup).
+    rows: (u32, u32),
+    /// Workgroups of the weight gradient's first pass (GRAD_ROWS rows each).
+    grad_groups: (u32, u32),
+    /// Workgroups over the weights.
+    weights: (u32, u32),
+    _dims: wgpu::Buffer,
+}
+
+/// An MLP over `capacity` rows of a fixed input buffer: each layer's output and its gradient.
+pub struct GpuMlp {
+    /// The layers' weights (input first).
+    pub layers: Vec<Tensor>,
+    /// Each layer's outputs (rows × n_out), after its activation.
+    pub outputs: Vec<wgpu::Buffer>,
+    /// ∂L/∂(each layer's outputs); the kernels turn it into ∂L/∂(pre-activation) in place. The
+    /// last one is written by whatever consumes the MLP's output.
+    pub output_grads: Vec<wgpu::Buffer>,
+    passes: Vec<LayerPass>,
+    _partials: wgpu::Buffer,
+}
+
+/// How an [`GpuMlp`] is wired: its input rows, where ∂L/∂input goes, and the live-row count.
+struct MlpWiring<'a> {
+    input: &'a wgpu::Buffer,
+    input_grad: Option<&'a wgpu::Buffer>,
+    count: &'a wgpu::Buffer,
+    capacity: usize,
+}
+
+fn act_of(a: Activation, field: &str) -> Result<Act> {
+    match a {
+        Activation::None => Ok(Act::None),
+        Activation::Relu => Ok(Act::Relu),
+        Activation::Sigmoid => Ok(Act::Sigmoid),
+        other => Err(GpuError::unsupported(field, format!("activation {other:?}: the wgpu backend has none, relu and sigmoid"))),
+    }
+}
+
+impl GpuMlp {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        ctx: &GpuContext,
+        k: &Kernels,
+        check: &wgpu::Buffer,
+        name: &str,
+        mlp: &Mlp,
+        states: &[AdamState],
+        first_index: u32,
+        wiring: MlpWiring,
+    ) -> Result<GpuMlp> {
+        let n = mlp.layers.len();
+        let dummy = ctx.zeroed("unused", 4);
+        // The weight gradient's per-workgroup partial sums, shared by the layers (their passes run
+        // one after the other).
+        let grad_groups = wiring.capacity.div_ceil(GRAD_ROWS).max(1);
+        let widest = mlp.layers.iter().map(|l| l.n_in * l.n_out).max().unwrap_or(1);
+        let partial = ctx.zeroed("weight-gradient partials", 4 * (grad_groups * widest) as u64);
+        let mut layers = Vec::with_capacity(n);
+        let mut outputs = Vec::with_capacity(n);
+        let mut output_grads = Vec::with_capacity(n);
+        for (i, layer) in mlp.layers.iter().enumerate() {
+            if layer.n_in > MAX_LAYER_WIDTH || layer.n_out > MAX_LAYER_WIDTH {
+                return Err(GpuError::unsupported(
+                    format!("{name}.{i}"),
+                    format!("{} × {}: the wgpu kernels take layers up to {MAX_LAYER_WIDTH} wide", layer.n_in, layer.n_out),
+                ));
+            }
+            if !layer.bias.is_empty() {
+                return Err(GpuError::unsupported(format!("{name}.{i}"), "a bias: the NeRF's layers have none"));
+            }
+            let spec = TensorSpec {
+                name: format!("{name}.{i}.w"),
+                params: &layer.weights,
+                state: &states[i],
+                sparse: false,
+                l2: true,
+                index: first_index + i as u32,
+            };
+            layers.push(Tensor::new(ctx, k, check, spec));
+            outputs.push(ctx.zeroed("mlp out", 4 * (wiring.capacity * layer.n_out) as u64));
+            output_grads.push(ctx.zeroed("mlp dout", 4 * (wiring.capacity * layer.n_out) as u64));
+        }
+        let mut passes = Vec::with_capacity(n);
+        for (i, layer) in mlp.layers.iter().enumerate() {
+            let act = if i + 1 == n { mlp.config.output_activation } else { mlp.config.hidden_activation };
+            let act = act_of(act, &format!("{name}.{i}"))?;
+            let dx_target = if i == 0 { wiring.input_grad } else { Some(&output_grads[i - 1]) };
+            let dims = DenseDims { capacity: wiring.capacity as u32, write_dx: dx_target.is_some() as u32, pad: [0; 2] };
+            let constants = [("N_IN", layer.n_in as f64), ("N_OUT", layer.n_out as f64), ("ACT", act as u32 as f64)];
+            let kernels = ["forward", "backward", "weight_grad", "weight_grad_reduce"]
+                .map(|e| Kernel::with_constants(ctx, &k.dense, e, &constants));
+            let dims_buf = ctx.uniform("dense dims", &dims);
+            let x = if i == 0 { wiring.input } else { &outputs[i - 1] };
+            let (w, y, dy) = (&layers[i].params, &outputs[i], &output_grads[i]);
+            let count = wiring.count;
+            let forward = kernels[0].bind(ctx, &[(0, &dims_buf), (1, count), (2, w), (3, x), (4, y)]);
+            // Without a ∂L/∂x target the kernel stops before writing it; the binding still needs a buffer.
+            let dx = dx_target.unwrap_or(&dummy);
+            let backward = kernels[1].bind(ctx, &[(0, &dims_buf), (1, count), (2, w), (4, y), (5, dy), (6, dx)]);
+            let weight_grad = kernels[2].bind(ctx, &[(0, &dims_buf), (1, count), (3, x), (5, dy), (8, &partial)]);
+            let weight_grad_reduce = kernels[3].bind(ctx, &[(0, &dims_buf), (1, count), (7, &layers[i].grad), (8, &partial)]);
+            passes.push(LayerPass {
+                kernels,
+                forward,
+                backward,
+                weight_grad,
+                weight_grad_reduce,
+                rows: groups(wiring.capacity, 64),
+                grad_groups: groups(grad_groups, 1),
+                weights: groups(layer.n_in * layer.n_out, 64),
+                _dims: dims_buf,
+            });
+        }
+        Ok(GpuMlp { layers, outputs, output_grads, passes, _partials: partial })
+    }
+
+    /// Records the forward pass.
+    pub fn record_forward(&self, enc: &mut wgpu::CommandEncoder) {
+        for p in &self.passes {
+            p.kernels[0].dispatch(enc, &p.forward, p.rows);
+        }
+    }
+
+    /// Records the backward pass from `output_grads.last()`: weight gradients added into each
+    /// layer's `grad`, ∂L/∂input written where the wiring says.
+    pub fn record_backward(&self, enc: &mut wgpu::CommandEncoder) {
+        for p in self.passes.iter().rev() {
+            p.kernels[1].dispatch(enc, &p.backward, p.rows);
+            p.kernels[2].dispatch(enc, &p.weight_grad, p.grad_groups);
+            p.kernels[3].dispatch(enc, &p.weight_grad_reduce, p.weights);
+        }
+    }
+
+    /// The MLP's output rows.
+    pub fn output(&self) -> &wgpu::Buffer {
+        self.outputs.last().expect("an MLP has a layer")
+    }
+
+    /// ∂L/∂output, to be written before [`Self::record_backward`].
+    pub fn output_grad(&self) -> &wgpu::Buffer {
+        self.output_grads.last().expect("an MLP has a layer")
+    }
+}
+
+/// Adam moments of a model, in [`GpuNerf`]'s tensor order.
+pub struct ModelMoments<'a> {
+    /// Hash tables.
+    pub encoding: &'a AdamState,
+    /// Density layers.
+    pub density: &'a [AdamState],
+    /// Colour layers.
+    pub color: &'a [AdamState],
+    /// Background layer.
+    pub background: &'a [AdamState],
+}
+
+/// A [`NerfModel`]'s network on the GPU, with activation buffers for `capacity` samples and
+/// `ray_capacity` rays (the background's rows).
+pub struct GpuNerf {
+    /// Hash tables.
+    pub encoding: Tensor,
+    /// Encoding → [log σ, geometric features].
+    pub density: GpuMlp,
+    /// [features, SH(direction)] → RGB.
+    pub color: GpuMlp,
+    /// SH(ray direction) → background RGB.
+    pub background: GpuMlp,
+    /// Samples the buffers hold.
+    pub capacity: usize,
+    /// Rays the background buffers hold.
+    pub ray_capacity: usize,
+    /// The samples (unit-cube positions and directions).
+    pub samples: wgpu::Buffer,
+    /// Live samples (`[0]`; the marching kernel adds to it atomically; more than `capacity`
+    /// counts as `capacity`).
+    pub sample_count: wgpu::Buffer,
+    /// σ per sample, 1/m.
+    pub sigma: wgpu::Buffer,
+    /// ∂L/∂σ per sample.
+    pub dsigma: wgpu::Buffer,
+    /// One row per ray: its direction (the background's input).
+    pub ray_rows: wgpu::Buffer,
+    /// Live rays (`[0]`).
+    pub ray_count: wgpu::Buffer,
+    encode: (wgpu::BindGroup, wgpu::BindGroup, (u32, u32)),
+    glue: (wgpu::BindGroup, wgpu::BindGroup, wgpu::BindGroup),
+    _buffers: Vec<wgpu::Buffer>,
+    /// Model constants the host needs: L·F, g.
+    width: usize,
+    geo: usize,
+}
+
+impl GpuNerf {
+    /// Uploads `model` (and Adam moments, zero where `moments` is None); `check` is the
+    /// non-finite check's buffer the Adam kernels read.
+    pub fn new(
+        ctx: &GpuContext,
+        k: &Kernels,
+        check: &wgpu::Buffer,
+        model: &NerfModel,
+        moments: Option<ModelMoments>,
+        capacity: usize,
+        ray_capacity: usize,
+    ) -> Result<GpuNerf> {
+        let enc_cfg = &model.encoding.config;
+        if enc_cfg.features > MAX_FEATURES {
+            return Err(GpuError::unsupported(
+                "config.encoding.features",
+                format!("{}: at most {MAX_FEATURES}", enc_cfg.features),
+            ));
+        }
+        let width = model.encoding.n_outputs();
+        let geo = model.config.geo_features;
+        if geo + SH_OUTPUTS > MAX_LAYER_WIDTH {
+            return Err(GpuError::unsupported(
+                "config.geo_features",
+                format!("{geo}: with the 16 SH inputs the colour MLP's input must stay within {MAX_LAYER_WIDTH}"),
+            ));
+        }
+        let zero = |n: usize| AdamState::new(n);
+        let owned_enc = zero(model.encoding.params.len());
+        let owned = |m: &Mlp| -> Vec<AdamState> { m.layers.iter().map(|l| zero(l.weights.len())).collect() };
+        let (od, oc, ob) = (owned(&model.density), owned(&model.color), owned(&model.background));
+        let mom = moments.unwrap_or(ModelMoments { encoding: &owned_enc, density: &od, color: &oc, background: &ob });
+
+        let f32s = |n: usize| 4 * n as u64;
+        let samples = ctx.zeroed("samples", (capacity * std::mem::size_of::<SampleRecord>()) as u64);
+        let sample_count = ctx.zeroed("sample count", 4);
+        let encoded = ctx.zeroed("encoded", f32s(capacity * width));
+        let dencoded = ctx.zeroed("d encoded", f32s(capacity * width));
+        let sigma = ctx.zeroed("sigma", f32s(capacity));
+        let dsigma = ctx.zeroed("d sigma", f32s(capacity));
+        let color_in = ctx.zeroed("colour input", f32s(capacity * (geo + SH_OUTPUTS)));
+        let dcolor_in = ctx.zeroed("d colour input", f32s(capacity * (geo + SH_OUTPUTS)));
+        let ray_rows = ctx.zeroed("ray rows", (ray_capacity * std::mem::size_of::<SampleRecord>()) as u64);
+        let ray_count = ctx.zeroed("ray count", 4);
+        let bg_in = ctx.zeroed("background input", f32s(ray_capacity * SH_OUTPUTS));
+
+        let encoding = Tensor::new(
+            ctx,
+            k,
+            check,
+            TensorSpec {
+                name: "encoding".into(),
+                params: &model.encoding.params,
+                state: mom.encoding,
+                sparse: true,
+                l2: false,
+                index: 0,
+            },
+        );
+        let e = &model.encoding;
+        let levels: Vec<LevelInfo> = (0..e.resolutions.len())
+            .map(|l| LevelInfo {
+                res: e.resolutions[l],
+                dense: e.dense[l] as u32,
+                size: e.level_sizes[l] as u32,
+                offset: e.offsets[l] as u32,
+            })
+            .collect();
+        let levels_buf = ctx.upload("levels", &levels);
+        let hash_dims = ctx.uniform(
+            "hash dims",
+            &HashDims {
+                capacity: capacity as u32,
+                levels: levels.len() as u32,
+                features: enc_cfg.features as u32,
+                width: width as u32,
+            },
+        );
+        let encode_fwd = k.encode.bind(
+            ctx,
+            &[(0, &hash_dims), (1, &levels_buf), (2, &sample_count), (3, &samples), (4, &encoding.params), (5, &encoded)],
+        );
+        let encode_bwd = k.encode_backward.bind(
+            ctx,
+            &[(0, &hash_dims), (1, &levels_buf), (2, &sample_count), (3, &samples), (6, &dencoded), (7, &encoding.grad)],
+        );
+        let n_density = model.density.layers.len() as u32;
+        let n_color = model.color.layers.len() as u32;
+        let density = GpuMlp::new(
+            ctx,
+            k,
+            check,
+            "density",
+            &model.density,
+            mom.density,
+            1,
+            MlpWiring { input: &encoded, input_grad: Some(&dencoded), count: &sample_count, capacity },
+        )?;
+        let color = GpuMlp::new(
+            ctx,
+            k,
+            check,
+            "color",
+            &model.color,
+            mom.color,
+            1 + n_density,
+            MlpWiring { input: &color_in, input_grad: Some(&dcolor_in), count: &sample_count, capacity },
+        )?;
+        let background = GpuMlp::new(
+            ctx,
+            k,
+            check,
+            "background",
+            &model.background,
+            mom.background,
+            1 + n_density + n_color,
+            MlpWiring { input: &bg_in, input_grad: None, count: &ray_count, capacity: ray_capacity },
+        )?;
+        let glue_dims = ctx.uniform(
+            "glue dims",
+            &GlueDims { capacity: capacity as u32, geo: geo as u32, density_scale: model.density_scale(), pad: 0 },
+        );
+        let ray_glue_dims =
+            ctx.uniform("ray glue dims", &GlueDims { capacity: ray_capacity as u32, geo: 0, density_scale: 0.0, pad: 0 });
+        let geo_out = density.output();
+        let glue_fwd = k
+            .glue_forward
+            .bind(ctx, &[(0, &glue_dims), (1, &sample_count), (2, &samples), (3, geo_out), (4, &sigma), (5, &color_in)]);
+        let glue_bwd = k.density_backward.bind(
+            ctx,
+            &[(0, &glue_dims), (1, &sample_count), (3, geo_out), (6, &dsigma), (7, &dcolor_in), (8, density.output_grad())],
+        );
+        let sh_rows = k.sh_rows.bind(ctx, &[(0, &ray_glue_dims), (1, &ray_count), (2, &ray_rows), (5, &bg_in)]);
+        let levels_n = levels.len();
+        Ok(GpuNerf {
+            encoding,
+            density,
+            color,
+            background,
+            capacity,
+            ray_capacity,
+            samples,
+            sample_count,
+            sigma,
+            dsigma,
+            ray_rows,
+            ray_count,
+            encode: (encode_fwd, encode_bwd, groups(capacity * levels_n, 64)),
+            glue: (glue_fwd, glue_bwd, sh_rows),
+            _buffers: vec![encoded, dencoded, color_in, dcolor_in, bg_in, levels_buf, hash_dims, glue_dims, ray_glue_dims],
+            width,
+            geo,
+        })
+    }
+
+    /// Every tensor in checkpoint order: encoding, density layers, colour layers, background.
+    pub fn tensors(&self) -> impl Iterator<Item = &Tensor> {
+        std::iter::once(&self.encoding).chain(&self.density.layers).chain(&self.color.layers).chain(&self.background.layers)
+    }
+
+    /// Records σ (`sigma`) for the live samples: encoding and density MLP only.
+    pub fn record_density(&self, k: &Kernels, enc: &mut wgpu::CommandEncoder) {
+        k.encode.dispatch(enc, &self.encode.0, self.encode.2);
+        self.density.record_forward(enc);
+        k.glue_forward.dispatch(enc, &self.glue.0, groups(self.capacity, 64));
+    }
+
+    /// Records the colour MLP's forward pass (after [`Self::record_density`]): RGB in
+    /// `color.output()`.
+    pub fn record_color(&self, enc: &mut wgpu::CommandEncoder) {
+        self.color.record_forward(enc);
+    }
+
+    /// Records the learned background of the live rays (`background.output()`).
+    pub fn record_background(&self, k: &Kernels, enc: &mut wgpu::CommandEncoder) {
+        k.sh_rows.dispatch(enc, &self.glue.2, groups(self.ray_capacity, 64));
+        self.background.record_forward(enc);
+    }
+
+    /// Records the forward pass of the live samples (σ in `sigma`, RGB in `color.output()`) and
+    /// of the live rays' background (`background.output()`).
+    pub fn record_forward(&self, k: &Kernels, enc: &mut wgpu::CommandEncoder) {
+        self.record_density(k, enc);
+        self.record_color(enc);
+        self.record_background(k, enc);
+    }
+
+    /// Records the backward pass from ∂L/∂σ (`dsigma`), ∂L/∂RGB (`color.output_grad()`) and
+    /// ∂L/∂background (`background.output_grad()`) into every tensor's gradient.
+    pub fn record_backward(&self, k: &Kernels, enc: &mut wgpu::CommandEncoder) {
+        self.color.record_backward(enc);
+        k.density_backward.dispatch(enc, &self.glue.1, groups(self.capacity, 64));
+        self.density.record_backward(enc);
+        k.encode_backward.dispatch(enc, &self.encode.1, self.encode.2);
+        self.background.record_backward(enc);
+    }
+
+    /// Writes `samples` into the sample buffer and sets the live count (at most `capacity`).
+    pub fn set_samples(&self, ctx: &GpuContext, samples: &[SampleRecord]) -> Result<()> {
+        if samples.len() > self.capacity {
+            return Err(GpuError::unsupported("samples", format!("{} exceed the buffers' {}", samples.len(), self.capacity)));
+        }
+        ctx.queue.write_buffer(&self.samples, 0, bytemuck::cast_slice(samples));
+        ctx.queue.write_buffer(&self.sample_count, 0, bytemuck::bytes_of(&(samples.len() as u32)));
+        Ok(())
+    }
+
+    /// Sets the live ray rows (their directions, for the background).
+    pub fn set_ray_rows(&self, ctx: &GpuContext, rows: &[SampleRecord]) -> Result<()> {
+        if rows.len() > self.ray_capacity {
+            return Err(GpuError::unsupported("rays", format!("{} exceed the buffers' {}", rows.len(), self.ray_capacity)));
+        }
+        ctx.queue.write_buffer(&self.ray_rows, 0, bytemuck::cast_slice(rows));
+        ctx.queue.write_buffer(&self.ray_count, 0, bytemuck::bytes_of(&(rows.len() as u32)));
+        Ok(())
+    }
+
+    /// σ (1/m) at points in the model's unit cube, in chunks of `capacity`.
+    pub fn query_density(&self, ctx: &GpuContext, k: &Kernels, unit_points: &[[f32; 3]]) -> Result<Vec<f32>> {
+        let mut out = Vec::with_capacity(unit_points.len());
+        for chunk in unit_points.chunks(self.capacity) {
+            let rows: Vec<SampleRecord> =
+                chunk.iter().map(|p| SampleRecord { pos: [p[0], p[1], p[2], 0.0], dir: [0.0, 0.0, 1.0, 0.0] }).collect();
+            self.set_samples(ctx, &rows)?;
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            self.record_density(k, &mut enc);
+            ctx.queue.submit([enc.finish()]);
+            out.extend(ctx.download::<f32>(&self.sigma, chunk.len())?);
+        }
+        Ok(out)
+    }
+
+    /// Copies every parameter back into `model` (same shapes as the one uploaded), returning the
+    /// Adam moments in [`Self::tensors`] order.
+    pub fn download_into(&self, ctx: &GpuContext, model: &mut NerfModel) -> Result<Vec<AdamState>> {
+        let mut moments = Vec::new();
+        let (p, s) = self.encoding.download(ctx)?;
+        model.encoding.params = p;
+        moments.push(s);
+        for (gpu, cpu) in
+            [(&self.density, &mut model.density), (&self.color, &mut model.color), (&self.background, &mut model.background)]
+        {
+            for (t, layer) in gpu.layers.iter().zip(cpu.layers.iter_mut()) {
+                let (p, s) = t.download(ctx)?;
+                layer.weights = p;
+                moments.push(s);
+            }
+        }
+        Ok(moments)
+    }
+
+    /// Encoding width L·F and geometric features g.
+    pub fn widths(&self) -> (usize, usize) {
+        (self.width, self.geo)
+    }
+}
