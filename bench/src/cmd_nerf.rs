@@ -169,21 +169,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-/// A held-out evaluation during training.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvalPoint {
-    /// Training seconds when it was taken.
-    pub train_seconds: f64,
-    /// Training step.
-    pub step: u64,
-    /// Held-out views scored.
-    pub views: usize,
-    /// Mean PSNR, dB.
-    pub psnr: f32,
-    /// Mean SSIM.
-    pub ssim: f32,
-}
-
 /// `train.json`: what `glassgrasp nerf train` writes beside its checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
@@ -218,7 +203,7 @@ pub struct TrainReport {
     /// Occupied share of the occupancy grid at the end.
     pub occupancy: f32,
     /// Held-out evaluations during training.
-    pub eval_at: Vec<EvalPoint>,
+    pub eval_at: Vec<nerf::EvalPoint>,
     /// Final metrics per held-out view.
     pub held_out: Vec<ViewMetrics>,
     /// Their mean PSNR, dB.
@@ -257,22 +242,16 @@ fn score(
     data: &Dataset,
     views: &[usize],
     glass: &[u16],
-    out: Option<&Path>,
+    out: &Path,
     mut reference: Option<(&Dataset, &mut Vec<ReferenceScore>)>,
 ) -> anyhow::Result<Vec<ViewMetrics>> {
-    // Images with transparency are scored on black (the usual NeRF-synthetic convention); opaque
-    // images against the model's own background beyond the bound.
-    let bg = glam::Vec3::ZERO;
-    let transparent = data.views.iter().any(|v| v.rgba.iter().any(|p| p[3] < 1.0));
     let mut res = Vec::new();
     for &v in views {
         let view = &data.views[v];
-        let r = nerf::render_view_bg(field, grid, &view.camera, transparent.then_some(bg));
-        if let Some(dir) = out {
-            let name = &view.camera.name;
-            nerf::eval::write_png(&dir.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
-            nerf::eval::write_depth_exr(&dir.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
-        }
+        let (r, metrics) = nerf::render_and_evaluate(field, grid, data, v, glass)?;
+        let name = &view.camera.name;
+        nerf::eval::write_png(&out.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
+        nerf::eval::write_depth_exr(&out.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
         if let Some((refs, scores)) = reference.as_mut()
             && let Some(clean) = refs.views.iter().find(|c| c.camera.name == view.camera.name)
         {
@@ -284,9 +263,8 @@ fn score(
                     view.rgba.len()
                 );
             }
-            let rgb = |v: &nerf::View| -> Vec<[f32; 3]> {
-                v.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect()
-            };
+            // On black, as `render_and_evaluate` scores images with transparency.
+            let rgb = |v: &nerf::View| -> Vec<[f32; 3]> { v.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3])).collect() };
             let (clean, noisy) = (rgb(clean), rgb(view));
             scores.push(ReferenceScore {
                 view: view.camera.name.clone(),
@@ -294,7 +272,7 @@ fn score(
                 noise_psnr: nerf::psnr(&noisy, &clean),
             });
         }
-        res.push(nerf::evaluate(&r, view, glass, bg, &field.model().region)?);
+        res.push(metrics);
     }
     Ok(res)
 }
@@ -322,7 +300,7 @@ fn score_held_out(
     reference: Option<&Dataset>,
 ) -> anyhow::Result<(Vec<ViewMetrics>, Vec<ReferenceScore>)> {
     let mut scores = Vec::new();
-    let metrics = score(field, grid, data, held_out, glass, Some(out), reference.map(|r| (r, &mut scores)))?;
+    let metrics = score(field, grid, data, held_out, glass, out, reference.map(|r| (r, &mut scores)))?;
     if reference.is_some() {
         for r in &scores {
             println!(
@@ -395,78 +373,24 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         Progress::new("nerf train", budget.ceil() as u64, "s", template)
     };
     let ckpt = a.out.join("model.ggnerf");
-    let mut train_s = 0.0f64;
-    let mut totals = [0.0f64; 6];
-    let mut samples = 0u64;
-    let mut eval_at: Vec<f64> = a.eval_at_s.clone();
-    eval_at.sort_by(|x, y| x.total_cmp(y));
-    let mut eval_points = Vec::new();
-    let mut done = 0u64;
-    let (mut ema_loss, mut recent) = (None::<f32>, (0usize, 0.0f64));
-    while done < steps && train_s < budget {
-        let s = trainer.step(&data)?;
-        done += 1;
-        train_s += s.seconds;
-        samples += s.samples as u64;
-        for (t, v) in totals.iter_mut().zip([s.t_encoding, s.t_mlp, s.t_march, s.t_composite, s.t_adam, s.t_grid]) {
-            *t += v;
-        }
-        ema_loss = Some(ema_loss.map_or(s.loss, |e| 0.9 * e + 0.1 * s.loss));
-        if a.log_every > 0 && (done.is_multiple_of(a.log_every) || done == 1) {
-            bar.suspend(|| {
-                eprintln!(
-                    "step {:>6} {:>7.1} s  loss {:.5} (ema {:.5}, {:.2} dB)  distortion {:.5}  rays {:>5} samples {:>6} occ {:.3}",
-                    s.step,
-                    train_s,
-                    s.loss,
-                    ema_loss.unwrap_or(s.loss),
-                    -10.0 * ema_loss.unwrap_or(s.loss).max(1e-10).log10(),
-                    s.distortion,
-                    s.rays,
-                    s.samples,
-                    trainer.grid().occupancy()
-                )
-            });
-        }
-        recent = (recent.0 + s.samples, recent.1 + s.seconds);
-        if done.is_multiple_of(10) || done == 1 {
-            let l = ema_loss.unwrap_or(s.loss);
-            bar.set_message(format!(
-                "loss {l:.5} PSNR {:.2} dB {:.0} k samples/s occ {:.3}",
-                -10.0 * l.max(1e-10).log10(),
-                recent.0 as f64 / recent.1.max(1e-9) / 1e3,
-                trainer.grid().occupancy()
-            ));
-            recent = (0, 0.0);
-        }
-        if steps != u64::MAX {
-            bar.set_position(done)
-        } else {
-            bar.set_position(train_s as u64)
-        }
-        while eval_at.first().is_some_and(|t| train_s >= *t) {
-            let views: Vec<usize> = held_out.iter().copied().take(3).collect();
-            // On the CPU (a few views; the GPU's field would mean another upload each time).
-            let synced = trainer.synced()?;
-            let m = score(&synced.model, &synced.grid, &data, &views, &a.glass_ids, None, None)?;
-            let p = EvalPoint {
-                train_seconds: train_s,
-                step: synced.step,
-                views: m.len(),
-                psnr: mean(m.iter().map(|x| x.psnr)).unwrap_or(f32::NAN),
-                ssim: mean(m.iter().map(|x| x.ssim)).unwrap_or(f32::NAN),
-            };
-            bar.println(&format!(
-                "{:.0} s of training (step {}): held-out PSNR {:.2} dB, SSIM {:.3}",
-                p.train_seconds, p.step, p.psnr, p.ssim
-            ));
-            eval_points.push(p);
-            eval_at.remove(0);
-        }
-        if a.save_every > 0 && done.is_multiple_of(a.save_every) {
-            checkpoint::save(trainer.synced()?, &ckpt)?;
-        }
-    }
+    let schedule = nerf::Schedule {
+        steps,
+        budget_s: budget,
+        eval_at_s: a.eval_at_s.clone(),
+        eval_views: held_out.iter().copied().take(3).collect(),
+        glass_ids: a.glass_ids.clone(),
+        save_every: a.save_every,
+        checkpoint: ckpt.clone(),
+    };
+    let mut progress = TrainProgress {
+        bar: &bar,
+        by_steps: steps != u64::MAX,
+        log_every: a.log_every,
+        done: 0,
+        ema_loss: None,
+        recent: (0, 0.0),
+    };
+    let run = nerf::schedule::run(trainer.as_mut(), &data, &schedule, &mut progress)?;
     bar.finish();
     let device = trainer.describe();
     let trainer = trainer.synced()?;
@@ -484,6 +408,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
             m.depth_opaque.map_or("-".into(), |d| format!("{:.1} mm", 1e3 * d.mae))
         );
     }
+    let (train_s, samples, totals) = (run.train_seconds, run.samples, run.phase_seconds);
     let total = train_s.max(1e-9);
     let report = TrainReport {
         format_version: TrainReport::FORMAT_VERSION,
@@ -501,7 +426,7 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
         threads: rayon::current_num_threads(),
         device,
         occupancy: trainer.grid.occupancy(),
-        eval_at: eval_points,
+        eval_at: run.eval_at,
         mean_psnr: mean(metrics.iter().map(|m| m.psnr)),
         mean_ssim: mean(metrics.iter().map(|m| m.ssim)),
         held_out: metrics,
@@ -524,6 +449,53 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     let path = TrainReport::path_in(&a.out);
     println!("wrote {} and {}", ckpt.display(), path.display());
     Ok(())
+}
+
+/// The progress bar and `--log-every` lines of `nerf train`.
+struct TrainProgress<'a> {
+    bar: &'a Progress,
+    by_steps: bool,
+    log_every: u64,
+    /// Steps done in this run (a resumed run's step numbers start later).
+    done: u64,
+    ema_loss: Option<f32>,
+    /// Samples and seconds since the message was last set.
+    recent: (usize, f64),
+}
+
+impl nerf::RunObserver for TrainProgress<'_> {
+    fn on_step(&mut self, s: &nerf::StepStats, train_s: f64, occupancy: f32) {
+        self.done += 1;
+        let done = self.done;
+        let ema = 0.9 * self.ema_loss.unwrap_or(s.loss) + 0.1 * s.loss;
+        let ema = if self.ema_loss.is_none() { s.loss } else { ema };
+        self.ema_loss = Some(ema);
+        let db = -10.0 * ema.max(1e-10).log10();
+        if self.log_every > 0 && (done.is_multiple_of(self.log_every) || done == 1) {
+            self.bar.suspend(|| {
+                eprintln!(
+                    "step {:>6} {:>7.1} s  loss {:.5} (ema {ema:.5}, {db:.2} dB)  distortion {:.5}  rays {:>5} samples {:>6} occ {occupancy:.3}",
+                    s.step, train_s, s.loss, s.distortion, s.rays, s.samples,
+                )
+            });
+        }
+        self.recent = (self.recent.0 + s.samples, self.recent.1 + s.seconds);
+        if done.is_multiple_of(10) || done == 1 {
+            self.bar.set_message(format!(
+                "loss {ema:.5} PSNR {db:.2} dB {:.0} k samples/s occ {occupancy:.3}",
+                self.recent.0 as f64 / self.recent.1.max(1e-9) / 1e3
+            ));
+            self.recent = (0, 0.0);
+        }
+        self.bar.set_position(if self.by_steps { done } else { train_s as u64 });
+    }
+
+    fn on_eval(&mut self, p: &nerf::EvalPoint) {
+        self.bar.println(&format!(
+            "{:.0} s of training (step {}): held-out PSNR {:.2} dB, SSIM {:.3}",
+            p.train_seconds, p.step, p.psnr, p.ssim
+        ));
+    }
 }
 
 /// The trainer on the backend `choice` names (see [`Backend`]).

@@ -3,7 +3,8 @@
 //!
 //! - [`context`]: the adapter and device, buffer helpers.
 //! - [`shaders`]: the WGSL modules (`src/shaders/*.wgsl`) and their uniform blocks.
-//! - [`network`]: hash encoding, MLPs and Adam as kernels over the CPU model's parameter layout.
+//! - [`network`]: the hash encoding and the model's MLPs ([`mlp`]: tensors with Adam, dense
+//!   layers) as kernels over the CPU model's parameter layout.
 //! - [`trainer`]: a whole training step on the GPU ([`GpuTrainer`]), the CPU
 //!   [`pipeline::nerf::Trainer`] kept as its mirror for checkpoints.
 //! - [`field`]: a trained model as a [`pipeline::nerf::RadianceField`] on the GPU
@@ -14,6 +15,7 @@
 pub mod context;
 pub mod error;
 pub mod field;
+pub mod mlp;
 pub mod network;
 pub mod shaders;
 pub mod trainer;

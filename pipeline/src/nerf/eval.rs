@@ -3,8 +3,10 @@
 //! given list) and on all other pixels with a depth return whose surface lies inside the model's
 //! scene bound (what lies beyond the bound is background to the model, not geometry).
 use super::checkpoint::write_atomic;
-use super::data::{Aabb, View};
-use super::render::{Ray, RenderedView};
+use super::data::{Aabb, Dataset, View};
+use super::field::RadianceField;
+use super::occupancy::OccupancyGrid;
+use super::render::{Ray, RenderedView, render_view_bg};
 use crate::error::{PipelineError, Result};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -169,6 +171,27 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3,
         depth_opaque: DepthError::of(opaque),
         depth_outside_bound: outside,
     })
+}
+
+/// Renders view `v` of `data` through its camera's pixel centres and scores it ([`evaluate`]).
+/// A data set whose images have transparency is scored on black (the NeRF-synthetic convention);
+/// opaque images against the model's own background beyond the bound (the learned one, or black).
+pub fn render_and_evaluate(
+    field: &dyn RadianceField,
+    grid: &OccupancyGrid,
+    data: &Dataset,
+    v: usize,
+    glass_ids: &[u16],
+) -> Result<(RenderedView, ViewMetrics)> {
+    let view = data
+        .views
+        .get(v)
+        .ok_or_else(|| PipelineError::invalid("view", format!("{v} is not in a data set of {}", data.views.len())))?;
+    let bg = Vec3::ZERO;
+    let transparent = data.views.iter().any(|w| w.rgba.iter().any(|p| p[3] < 1.0));
+    let render = render_view_bg(field, grid, &view.camera, transparent.then_some(bg));
+    let metrics = evaluate(&render, view, glass_ids, bg, &field.model().region)?;
+    Ok((render, metrics))
 }
 
 /// Writes a colour buffer (display values in [0, 1]) as an 8-bit RGB PNG.
