@@ -5,6 +5,8 @@
 # the finished stages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Mesa's Vulkan drivers (the wgpu backend looks for a GPU) complain without a runtime folder.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 bash scripts/setup.sh
 out="${1:-out/default}"
 cargo run --release --locked -p bench -- bench run --config bench/configs/default.toml --out "$out"

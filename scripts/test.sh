@@ -4,6 +4,8 @@
 # after `cargo fmt --check` and `cargo clippy -D warnings`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Mesa's Vulkan drivers (the wgpu backend looks for a GPU) complain without a runtime folder.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 bash scripts/setup.sh
 # Style and lints first (the lints the project disagrees with are allowed in Cargo.toml).
 cargo fmt --all --check
