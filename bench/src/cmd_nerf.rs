@@ -467,8 +467,7 @@ impl nerf::RunObserver for TrainProgress<'_> {
     fn on_step(&mut self, s: &nerf::StepStats, train_s: f64, occupancy: f32) {
         self.done += 1;
         let done = self.done;
-        let ema = 0.9 * self.ema_loss.unwrap_or(s.loss) + 0.1 * s.loss;
-        let ema = if self.ema_loss.is_none() { s.loss } else { ema };
+        let ema = self.ema_loss.map_or(s.loss, |e| 0.9 * e + 0.1 * s.loss);
         self.ema_loss = Some(ema);
         let db = -10.0 * ema.max(1e-10).log10();
         if self.log_every > 0 && (done.is_multiple_of(self.log_every) || done == 1) {

@@ -27,6 +27,9 @@ pub struct GpuContext {
 
 /// Bytes of workgroup memory the dense kernels need (a 64 × 64 weight tile of f32).
 pub const WORKGROUP_STORAGE_BYTES: u32 = 64 * 64 * 4;
+/// Storage buffers the widest kernel binds (rays.wgsl's `composite`), one above WebGPU's
+/// portable 8.
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 9;
 
 impl GpuContext {
     /// Opens a Vulkan adapter of the given kind; `Err` naming what was found where there is none
@@ -70,11 +73,18 @@ impl GpuContext {
                 have.max_compute_workgroup_storage_size
             )));
         }
+        if have.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS_PER_STAGE {
+            return Err(GpuError::NoAdapter(format!(
+                "{}: {} storage buffers per shader stage, the compositing kernel binds {STORAGE_BUFFERS_PER_STAGE}",
+                describe(&info),
+                have.max_storage_buffers_per_shader_stage
+            )));
+        }
         // The adapter's own buffer limits: a data set's pixels exceed the portable 128 MiB.
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
             max_buffer_size: have.max_buffer_size,
-            max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(16),
+            max_storage_buffers_per_shader_stage: STORAGE_BUFFERS_PER_STAGE,
             max_compute_workgroup_storage_size: WORKGROUP_STORAGE_BYTES.max(16384),
             ..wgpu::Limits::default()
         };

@@ -35,6 +35,10 @@ pub struct GpuTrainer {
     composite: wgpu::BindGroup,
     total_pixels: u32,
     n_views: u32,
+    /// This step's rays (`RayRecord`s): bound in `generate` and `composite`, read back only by the
+    /// tests.
+    #[cfg_attr(not(test), allow(dead_code))]
+    rays: wgpu::Buffer,
     _buffers: Vec<wgpu::Buffer>,
 }
 
@@ -156,7 +160,8 @@ impl GpuTrainer {
             ray_loss,
             generate,
             composite,
-            _buffers: vec![camera_buf, pixel_buf, rays],
+            rays,
+            _buffers: vec![camera_buf, pixel_buf],
         })
     }
 
@@ -319,4 +324,134 @@ impl pipeline::nerf::TrainingBackend for GpuTrainer {
 
 fn backend_error(e: GpuError) -> pipeline::PipelineError {
     pipeline::PipelineError::Backend { backend: "wgpu".into(), message: e.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use pipeline::nerf::render::{Ray, composite, composite_backward, march};
+    use pipeline::nerf::{Aabb, NerfConfig, OccupancyConfig, View};
+    use scenes::Camera;
+
+    /// Two small views of random colours (a quarter of the pixels half transparent) looking at a
+    /// box-shaped bound from opposite sides.
+    fn data() -> Dataset {
+        let bound = Aabb { min: Vec3::new(-0.3, -0.2, 0.0), max: Vec3::new(0.3, 0.2, 0.25) };
+        let views = [Vec3::new(0.9, 0.3, 0.5), Vec3::new(-0.8, -0.5, 0.6)]
+            .iter()
+            .enumerate()
+            .map(|(i, eye)| {
+                let camera = Camera::look_at(format!("v{i}"), 24, 18, 0.9, *eye, Vec3::new(0.0, 0.0, 0.1));
+                let rgba = (0..24 * 18u64)
+                    .map(|k| {
+                        let u = |d| scenes::rng::uniform(31, &[i as u64, k, d]);
+                        [u(0), u(1), u(2), if k % 4 == 0 { 0.5 } else { 1.0 }]
+                    })
+                    .collect();
+                View { camera, rgba, mask: None, depth: None }
+            })
+            .collect();
+        Dataset { path: "memory".into(), views, bound }
+    }
+
+    /// One step's rays, samples and gradients, read back and recomputed with the CPU's march,
+    /// composite and composite_backward.
+    #[test]
+    fn marching_and_compositing_match_the_cpu_code() {
+        let ctx = match GpuContext::new(AdapterChoice::Any) {
+            Ok(c) => c,
+            Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
+                panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}")
+            }
+            Err(e) => return eprintln!("skipped: {e}"),
+        };
+        let data = data();
+        let occupancy = OccupancyConfig { resolution: 16, warmup_steps: 0, update_interval: 1000, ..Default::default() };
+        let config = NerfConfig { occupancy, floor_coverage: 0.0, target_samples_per_step: 4096, ..Default::default() };
+        let mut trainer = Trainer::new(config, &data, vec![0, 1]).unwrap();
+        // Tables of order one: σ large enough that some rays terminate early.
+        trainer
+            .model
+            .encoding
+            .params
+            .iter_mut()
+            .enumerate()
+            .for_each(|(i, v)| *v = 4.0 * (scenes::rng::uniform(5, &[i as u64]) - 0.5));
+        // The next step is 2, which updates no grid; two cells in three occupied, in runs along x.
+        trainer.step = 1;
+        trainer.grid.occupied.iter_mut().enumerate().for_each(|(k, o)| *o = (k / 5) % 3 != 0);
+        let mut gpu = GpuTrainer::on(ctx, trainer, &data).unwrap();
+        let stats = gpu.step().unwrap();
+        let grid = &gpu.trainer.grid;
+
+        let n = stats.rays;
+        let ctx = &gpu.ctx;
+        let rays: Vec<RayRecord> = ctx.download(&gpu.rays, n).unwrap();
+        let samples: Vec<crate::shaders::SampleRecord> = ctx.download(&gpu.net.samples, stats.samples).unwrap();
+        let sigma: Vec<f32> = ctx.download(&gpu.net.sigma, stats.samples).unwrap();
+        let rgb: Vec<f32> = ctx.download(gpu.net.color.output(), 3 * stats.samples).unwrap();
+        let dsigma: Vec<f32> = ctx.download(&gpu.net.dsigma, stats.samples).unwrap();
+        let dpre_rgb: Vec<f32> = ctx.download(gpu.net.color.output_grad(), 3 * stats.samples).unwrap();
+        let losses: Vec<f32> = ctx.download(&gpu.ray_loss, n).unwrap();
+        let model = &gpu.trainer.model;
+        let dt = model.step_size();
+        let cfg = &model.config;
+        let (mut checked, mut skipped_cells) = (0, 0);
+        for (r, rec) in rays.iter().enumerate() {
+            let [first, count, valid, _] = rec.span;
+            assert_eq!(valid, 1, "ray {r} did not fit the buffers");
+            let ray = Ray { origin: Vec3::from_slice(&rec.origin[..3]), dir: Vec3::from_slice(&rec.dir[..3]) };
+            assert!(data.views.iter().any(|v| v.camera.centre().distance(ray.origin) < 1e-6), "ray {r} starts at no camera");
+            let (a, b) = (first as usize, (first + count) as usize);
+            let ts: Vec<f32> = samples[a..b].iter().map(|s| s.pos[3]).collect();
+            if let (Some(&t0), Some((_, far))) = (ts.first(), model.bound.intersect(ray.origin, ray.dir)) {
+                // Marching on from the first sample reproduces the rest (the start's jitter is the GPU's).
+                let mut cpu_ts = Vec::new();
+                march(&ray, grid, t0, far, dt, cfg.max_samples_per_ray, &mut cpu_ts);
+                assert_eq!(cpu_ts.len(), ts.len(), "ray {r}: samples");
+                for (g, c) in ts.iter().zip(&cpu_ts) {
+                    assert!((g - c).abs() < 1e-4, "ray {r}: t {g} vs {c}");
+                }
+                skipped_cells += ts.windows(2).filter(|w| w[1] - w[0] > 1.5 * dt).count();
+                for (s, t) in samples[a..b].iter().zip(&ts) {
+                    let unit = model.bound.to_unit(ray.origin + *t * ray.dir);
+                    assert!((Vec3::from_slice(&s.pos[..3]) - unit).abs().max_element() < 1e-4, "ray {r}: sample position");
+                }
+            }
+            // Compositing and its gradient, in front of this ray's background.
+            let colours: Vec<[f32; 3]> = rgb[3 * a..3 * b].chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+            let bg = Vec3::from_slice(&rec.bg[..3]);
+            assert_eq!(rec.target[3], 0.0, "no learned background in the first steps");
+            let res = composite(&sigma[a..b], &colours, &ts, dt, bg, cfg.min_transmittance);
+            let err = res.color - Vec3::from_slice(&rec.target[..3]);
+            assert!(
+                (losses[r] - err.length_squared()).abs() < 1e-5 + 1e-4 * losses[r],
+                "ray {r}: loss {} vs {}",
+                losses[r],
+                err.length_squared()
+            );
+            let derr = cfg.loss.half_gradient(err) * (2.0 / (3.0 * n as f32));
+            let (mut ds, mut dc) = (vec![0.0; b - a], vec![[0.0; 3]; b - a]);
+            composite_backward(&sigma[a..b], &colours, dt, &res, derr, &mut ds, &mut dc);
+            let scale = ds.iter().fold(1e-9f32, |m, v| m.max(v.abs()));
+            for i in 0..b - a {
+                assert!(
+                    (dsigma[a + i] - ds[i]).abs() < 1e-4 * scale + 1e-9,
+                    "ray {r} sample {i}: ∂σ {} vs {}",
+                    dsigma[a + i],
+                    ds[i]
+                );
+                // The colour MLP's backward pass has turned ∂L/∂rgb into ∂L/∂(pre-sigmoid) in place.
+                for c in 0..3 {
+                    let y = colours[i][c];
+                    let want = dc[i][c] * y * (1.0 - y);
+                    assert!((dpre_rgb[3 * (a + i) + c] - want).abs() < 1e-7 + 1e-4 * want.abs(), "ray {r} sample {i}: ∂rgb");
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked == n && n >= 16, "{checked} of {n} rays checked");
+        assert!(skipped_cells > 0, "no ray skipped an empty cell");
+    }
 }
