@@ -497,35 +497,42 @@ impl nerf::RunObserver for TrainProgress<'_> {
     }
 }
 
+/// The GPU device the backend `choice` names: None for `cpu`, and for `auto` where there is no
+/// real GPU (said once on stdout); an error for `wgpu` without an adapter, or a build without the
+/// `wgpu` feature.
+#[cfg(feature = "wgpu")]
+fn gpu_device(choice: Backend) -> anyhow::Result<Option<gpu::GpuContext>> {
+    let adapter = match choice {
+        Backend::Cpu => return Ok(None),
+        Backend::Wgpu => gpu::AdapterChoice::Any,
+        Backend::Auto => gpu::AdapterChoice::HardwareOnly,
+    };
+    match gpu::GpuContext::new(adapter) {
+        Ok(ctx) => Ok(Some(ctx)),
+        Err(e) if choice == Backend::Auto => {
+            println!("no GPU for the NeRF ({e}); using the CPU");
+            Ok(None)
+        }
+        Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
+    }
+}
+
 /// The trainer on the backend `choice` names (see [`Backend`]).
 fn open_backend(choice: Backend, trainer: Trainer, data: &Dataset) -> anyhow::Result<Box<dyn TrainingBackend>> {
     #[cfg(feature = "wgpu")]
-    {
-        use gpu::{AdapterChoice, GpuTrainer};
-        let adapter = match choice {
-            Backend::Cpu => return Ok(Box::new(trainer)),
-            Backend::Wgpu => AdapterChoice::Any,
-            Backend::Auto => AdapterChoice::HardwareOnly,
-        };
-        match gpu::GpuContext::new(adapter) {
-            Ok(ctx) => Ok(Box::new(GpuTrainer::on(ctx, trainer, data).context("the wgpu NeRF backend")?)),
-            Err(e) if choice == Backend::Auto => {
-                println!("no GPU for the NeRF ({e}); training on the CPU");
-                Ok(Box::new(trainer))
-            }
-            Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
-        }
+    if let Some(ctx) = gpu_device(choice)? {
+        return Ok(Box::new(gpu::GpuTrainer::on(ctx, trainer, data).context("the wgpu NeRF backend")?));
     }
     #[cfg(not(feature = "wgpu"))]
     {
         let _ = data;
-        match choice {
-            Backend::Cpu | Backend::Auto => Ok(Box::new(trainer)),
-            Backend::Wgpu => bail!(
+        if choice == Backend::Wgpu {
+            bail!(
                 "`--backend wgpu`: this glassgrasp was built without the `wgpu` feature (cargo build -p bench --features wgpu)"
-            ),
+            );
         }
     }
+    Ok(Box::new(trainer))
 }
 
 /// The radiance field renders and clouds are computed with: the CPU model, or its parameters on
@@ -549,23 +556,14 @@ impl Field<'_> {
 /// `model` as the field the backend `choice` names (`auto`: a GPU if there is one).
 fn open_field(choice: Backend, model: &nerf::NerfModel) -> anyhow::Result<Field<'_>> {
     #[cfg(feature = "wgpu")]
-    {
-        let adapter = match choice {
-            Backend::Cpu => return Ok(Field::Cpu(model)),
-            Backend::Wgpu => gpu::AdapterChoice::Any,
-            Backend::Auto => gpu::AdapterChoice::HardwareOnly,
-        };
-        match gpu::GpuContext::new(adapter) {
-            Ok(ctx) => Ok(Field::Gpu(Box::new(gpu::GpuField::on(ctx, model).context("the wgpu radiance field")?))),
-            Err(_) if choice == Backend::Auto => Ok(Field::Cpu(model)),
-            Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
-        }
+    if let Some(ctx) = gpu_device(choice)? {
+        return Ok(Field::Gpu(Box::new(gpu::GpuField::on(ctx, model).context("the wgpu radiance field")?)));
     }
     #[cfg(not(feature = "wgpu"))]
-    match choice {
-        Backend::Cpu | Backend::Auto => Ok(Field::Cpu(model)),
-        Backend::Wgpu => bail!("`--backend wgpu`: this glassgrasp was built without the `wgpu` feature"),
+    if choice == Backend::Wgpu {
+        bail!("`--backend wgpu`: this glassgrasp was built without the `wgpu` feature");
     }
+    Ok(Field::Cpu(model))
 }
 
 fn eval(a: EvalArgs) -> anyhow::Result<()> {

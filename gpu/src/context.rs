@@ -98,6 +98,25 @@ impl GpuContext {
         Ok(GpuContext { device, queue, info })
     }
 
+    /// The device tests run on: any adapter, or None (printing why) where there is none, unless
+    /// `GLASSGRASP_REQUIRE_GPU=1` (set by `scripts/test.sh` after installing lavapipe) makes a
+    /// missing adapter a panic, so that CI cannot skip the GPU tests.
+    pub fn for_tests() -> Option<GpuContext> {
+        match GpuContext::new(AdapterChoice::Any) {
+            Ok(ctx) => {
+                eprintln!("adapter: {}", ctx.describe());
+                Some(ctx)
+            }
+            Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
+                panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}")
+            }
+            Err(e) => {
+                eprintln!("skipped: {e}");
+                None
+            }
+        }
+    }
+
     /// "name (type, driver, backend)".
     pub fn describe(&self) -> String {
         describe(&self.info)

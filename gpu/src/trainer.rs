@@ -359,13 +359,7 @@ mod tests {
     /// composite and composite_backward.
     #[test]
     fn marching_and_compositing_match_the_cpu_code() {
-        let ctx = match GpuContext::new(AdapterChoice::Any) {
-            Ok(c) => c,
-            Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
-                panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}")
-            }
-            Err(e) => return eprintln!("skipped: {e}"),
-        };
+        let Some(ctx) = GpuContext::for_tests() else { return };
         let data = data();
         let occupancy = OccupancyConfig { resolution: 16, warmup_steps: 0, update_interval: 1000, ..Default::default() };
         let config = NerfConfig { occupancy, floor_coverage: 0.0, target_samples_per_step: 4096, ..Default::default() };

@@ -4,17 +4,13 @@
 #[path = "../../pipeline/tests/nerf_support/mod.rs"]
 mod nerf_support;
 use glam::Vec3;
-use gpu::{AdapterChoice, GpuContext, GpuField};
+use gpu::{GpuContext, GpuField};
 use nerf_support::{small_config, tmp, write_scene};
 use pipeline::nerf::{BackgroundMode, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, RadianceField, Trainer};
 
 #[test]
 fn the_gpu_field_renders_and_extracts_what_the_cpu_model_does() {
-    let ctx = match GpuContext::new(AdapterChoice::Any) {
-        Ok(c) => c,
-        Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}"),
-        Err(e) => return eprintln!("skipped: {e}"),
-    };
+    let Some(ctx) = GpuContext::for_tests() else { return };
     let dir = tmp("gpu-field");
     let (path, _) = write_scene(&dir, 8, 48, 36);
     let data = Dataset::load(&path, LoadOptions::default()).unwrap();

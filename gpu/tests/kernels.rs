@@ -4,26 +4,10 @@
 //! they print why and pass, unless `GLASSGRASP_REQUIRE_GPU=1` (set by CI) makes that a failure.
 use glam::Vec3;
 use gpu::shaders::SampleRecord;
-use gpu::{AdapterChoice, GpuContext, GpuNerf, Kernels};
+use gpu::{GpuContext, GpuNerf, Kernels};
 use pipeline::nerf::model::SampleCache;
 use pipeline::nerf::{Aabb, NerfConfig, NerfModel};
 use pipeline::nn::{AdamConfig, HashEncodingConfig, MlpCache};
-
-fn device() -> Option<GpuContext> {
-    match GpuContext::new(AdapterChoice::Any) {
-        Ok(ctx) => {
-            eprintln!("adapter: {}", ctx.describe());
-            Some(ctx)
-        }
-        Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
-            panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => {
-            eprintln!("skipped: {e}");
-            None
-        }
-    }
-}
 
 fn u(seed: u64, i: u64) -> f32 {
     scenes::rng::uniform(seed, &[i])
@@ -81,7 +65,7 @@ fn check_buffer(ctx: &GpuContext) -> wgpu::Buffer {
 }
 
 fn forward_on_both(config: NerfConfig, n: usize) {
-    let Some(ctx) = device() else { return };
+    let Some(ctx) = GpuContext::for_tests() else { return };
     let k = Kernels::new(&ctx).unwrap();
     let check = check_buffer(&ctx);
     let m = model(config);
@@ -119,7 +103,7 @@ fn the_default_network_forward_pass_matches_the_cpu_model() {
 
 #[test]
 fn gradients_and_adam_match_the_cpu_model() {
-    let Some(ctx) = device() else { return };
+    let Some(ctx) = GpuContext::for_tests() else { return };
     let k = Kernels::new(&ctx).unwrap();
     let check = check_buffer(&ctx);
     let mut m = model(small());
@@ -193,7 +177,7 @@ fn gradients_and_adam_match_the_cpu_model() {
 
 #[test]
 fn a_non_finite_gradient_is_reported_by_tensor_and_not_applied() {
-    let Some(ctx) = device() else { return };
+    let Some(ctx) = GpuContext::for_tests() else { return };
     let k = Kernels::new(&ctx).unwrap();
     let check = check_buffer(&ctx);
     let m = model(small());

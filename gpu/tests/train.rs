@@ -4,23 +4,10 @@
 //! `kernels.rs` does.
 #[path = "../../pipeline/tests/nerf_support/mod.rs"]
 mod nerf_support;
-use gpu::{AdapterChoice, GpuContext, GpuTrainer};
+use gpu::{GpuContext, GpuTrainer};
 use nerf_support::{small_config, tmp, write_scene};
 use pipeline::nerf::{BackgroundMode, Dataset, LoadOptions, NerfConfig, Trainer, checkpoint, psnr, render_view_bg};
 use pipeline::nn::HashEncodingConfig;
-
-fn device() -> Option<GpuContext> {
-    match GpuContext::new(AdapterChoice::Any) {
-        Ok(ctx) => Some(ctx),
-        Err(e) if std::env::var("GLASSGRASP_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
-            panic!("GLASSGRASP_REQUIRE_GPU=1 but {e}")
-        }
-        Err(e) => {
-            eprintln!("skipped: {e}");
-            None
-        }
-    }
-}
 
 /// Held-out PSNR (dB) of each view in `views`.
 fn held_out_psnr(trainer: &Trainer, data: &Dataset, views: &[usize]) -> Vec<f32> {
@@ -37,7 +24,7 @@ fn held_out_psnr(trainer: &Trainer, data: &Dataset, views: &[usize]) -> Vec<f32>
 
 #[test]
 fn a_gpu_run_reaches_the_held_out_psnr_of_cpu_runs() {
-    let Some(ctx) = device() else { return };
+    let Some(ctx) = GpuContext::for_tests() else { return };
     let dir = tmp("gpu-train");
     let (path, _) = write_scene(&dir, 14, 64, 48);
     let data = Dataset::load(&path, LoadOptions::default()).unwrap();
