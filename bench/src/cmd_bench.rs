@@ -168,13 +168,13 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
     let mut scenes = done.into_inner().unwrap_or_else(|e| e.into_inner());
     scenes.sort_by_key(|(k, _)| *k);
     let scenes: Vec<results::SceneResult> = scenes.into_iter().map(|(_, r)| r).collect();
-    let summary = results::summarise_scenes(&config.methods, &scenes);
+    let summary = results::summarise_scenes(&config.method_names(), &scenes);
     let peak_memory_mb = scenes.iter().map(|s| s.peak_memory_mb).fold(crate::cache::peak_memory_mb(), f64::max);
     let res = Results {
         schema_version: results::SCHEMA_VERSION,
         glassgrasp_version: env!("CARGO_PKG_VERSION").into(),
         revision: env!("GLASSGRASP_REVISION").into(),
-        source_hash: crate::driver::SOURCE_HASH.into(),
+        source_hash: crate::code::SOURCE_HASH.into(),
         units: results::units(),
         config_hash: crate::cache::key_of(&config.identity()?),
         config,

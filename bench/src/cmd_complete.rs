@@ -15,7 +15,7 @@ use pipeline::complete::{
     CompletedObject, CompletionConfig, CompletionEntry, CompletionFile, Observation, Prior, complete, substitute,
 };
 use pipeline::pose::ClassKind;
-use pipeline::segment::{PoseEstimate, SegmentationFile};
+use pipeline::segmentation::{PoseEstimate, SegmentationFile};
 use pipeline::stage_file::StageFile;
 use scenes::Pose;
 use std::path::PathBuf;

@@ -3,7 +3,7 @@
 //!
 //! Inputs, one of:
 //! * `--cloud <scene.ply> --segments <dir>`: a segmentation folder (`segmentation.json`, typed
-//!   `pipeline::segment::SegmentationFile`, and its per-object PLY files with normals). The
+//!   `pipeline::segmentation::SegmentationFile`, and its per-object PLY files with normals). The
 //!   background (desk, unsegmented points) is every point of `--cloud` that is in no object PLY
 //!   (matched by exact coordinates, as the object files are subsets of the cloud or, completed,
 //!   substituted into it);
@@ -26,7 +26,7 @@ use glam::Vec3;
 use pipeline::PointCloud;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::grasp::{GraspConfig, GraspScene, io, predict_with_progress};
-use pipeline::segment::{SegmentIds, SegmentationFile};
+use pipeline::segmentation::{SegmentIds, SegmentationFile};
 use pipeline::stage_file::StageFile;
 use scenes::ResolvedScene;
 use std::collections::HashSet;
@@ -137,7 +137,7 @@ fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut config: GraspConfig = args.config.as_deref().map(crate::driver::read_json).transpose()?.unwrap_or_default();
+    let mut config: GraspConfig = args.config.as_deref().map(crate::read_json).transpose()?.unwrap_or_default();
     if let Some(s) = args.seeds_per_object {
         config.seeds_per_object = s;
     }
@@ -175,8 +175,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let dir = match &truth_scene {
                 Some(scene) if SegmentationFile::read_from(dir)?.ids == SegmentIds::Discovery => {
                     let matched = args.out.join("match");
-                    let surfaces = crate::driver::reference_surfaces(scene);
-                    crate::driver::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
+                    let surfaces = crate::join::reference_surfaces(scene);
+                    crate::join::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
                     matched
                 }
                 _ => dir.clone(),

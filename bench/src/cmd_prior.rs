@@ -110,12 +110,7 @@ fn train(config_path: &Path, out: Option<PathBuf>, force: bool) -> anyhow::Resul
     prior.save(&out)?;
     let bytes = std::fs::read(&out).with_context(|| format!("re-reading {}", out.display()))?;
     let report = prior.report.clone().context("training produced no report")?;
-    println!(
-        "prior written to {} ({} bytes, FNV-1a-64 {:016x})",
-        out.display(),
-        bytes.len(),
-        pipeline::complete::prior::fnv1a64(&bytes)
-    );
+    println!("prior written to {} ({} bytes, FNV-1a-64 {:016x})", out.display(), bytes.len(), pipeline::nn::fnv1a64(&bytes));
     println!(
         "{} parameters, {} codes of {}, {} SDF samples; {} epochs, {} steps",
         report.n_params, config.shapes.count, config.decoder.latent_dim, report.n_samples, report.epochs, report.steps

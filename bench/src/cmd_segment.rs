@@ -4,12 +4,14 @@
 //! any input colours, cloud frame, m), `desk.ply` (the desk plane's inliers) and
 //! `segmentation.json` (plane, segments with features, poses with classes, yaws and scales,
 //! dropped clusters, stage timings, the configuration, and a statement of every frame).
-use crate::driver::read_json;
+use crate::read_json;
 use anyhow::Context;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
 use pipeline::pose::{PoseConfig, estimate_pose};
-use pipeline::segment::file::{Frames, SegmentTimings, SegmentationSettings};
-use pipeline::segment::{PoseEstimate, SegmentConfig, SegmentEntry, SegmentIds, SegmentationFile, segment_scene};
+use pipeline::segment::{SegmentConfig, segment_scene};
+use pipeline::segmentation::{
+    Frames, PoseEstimate, SegmentEntry, SegmentIds, SegmentTimings, SegmentationFile, SegmentationSettings,
+};
 use pipeline::stage_file::StageFile;
 use std::path::PathBuf;
 use std::time::Instant;

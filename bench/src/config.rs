@@ -22,6 +22,14 @@ pub enum Method {
 }
 
 impl Method {
+    /// Every built-in method.
+    pub const ALL: [Method; 5] = [Method::Sensor, Method::Nerf, Method::NerfPrior, Method::Colmap, Method::Truth];
+
+    /// The built-in method of this name.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// The name used in configs, folders and reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -250,6 +258,11 @@ pub struct BenchConfig {
 }
 
 impl BenchConfig {
+    /// The names of the config's methods, in order.
+    pub fn method_names(&self) -> Vec<String> {
+        self.methods.iter().map(|m| m.name().to_string()).collect()
+    }
+
     /// Reads and validates a config: unknown fields, presets, methods and empty lists are errors
     /// naming the field, before any work starts.
     pub fn load(path: &Path) -> anyhow::Result<Self> {

@@ -2,8 +2,9 @@
 //! the render, depth images side by side (true | measured, one colour scale), each method's cloud
 //! projected into the first panoramic view, and its executed grasps drawn on that view. Also the
 //! SVG plots of the report (success per kind and method, completeness vs σ).
-use crate::driver::method_dir;
-use crate::results::{Results, SceneResult};
+use crate::layout;
+use crate::registry::MethodSpec;
+use crate::results::Results;
 use anyhow::Context;
 use glam::{DMat3, DVec3, Vec2, Vec3};
 use image::{Rgb, RgbImage};
@@ -115,7 +116,7 @@ fn outcome_colour(outcome: Option<twin::Outcome>) -> Rgb<u8> {
 }
 
 /// Writes every figure of one scene into `<dir>/figures/`; missing stage outputs skip their figure.
-pub fn scene_figures(dir: &Path, scene: &ResolvedScene, result: &SceneResult) -> anyhow::Result<()> {
+pub fn scene_figures(dir: &Path, scene: &ResolvedScene, methods: &[MethodSpec]) -> anyhow::Result<()> {
     let figs = dir.join("figures");
     std::fs::create_dir_all(&figs)?;
     let pano = scene.rig("panoramic").and_then(|r| r.cameras.first()).context("the scene has no panoramic camera")?;
@@ -143,17 +144,13 @@ pub fn scene_figures(dir: &Path, scene: &ResolvedScene, result: &SceneResult) ->
             save(&depth_pair((a.0, a.1, &a.2), (b.0, b.1, &b.2)), &figs.join("depth_nerf.png"))?;
         }
     }
-    for m in &result.methods {
-        let md = method_dir(m.method);
-        // The cloud the grasp stage saw.
-        let cloud = match m.method {
-            crate::config::Method::NerfPrior => dir.join("methods/nerf_prior/complete/scene.ply"),
-            _ => dir.join("methods").join(md).join("cloud/cloud.ply"),
-        };
+    for spec in methods {
+        let md = layout::method_dir(&spec.name);
+        let cloud = layout::grasp_cloud(dir, &spec.name, spec.source.name(), spec.completion.is_some());
         if let Ok(c) = pipeline::cloud::read_ply(&cloud) {
             save(&cloud_overlay(&base, pano, &c.points), &figs.join(format!("cloud_{md}.png")))?;
         }
-        let twin_dir = dir.join("methods").join(md).join("twin");
+        let twin_dir = dir.join(layout::method_stage(&spec.name, "twin"));
         if let Ok(grasps) = twin::grasp::read_grasps(&twin_dir.join("grasps.npy")) {
             let outcomes: Vec<twin::TrialResult> =
                 crate::cmd_twin::OutcomesFile::read(&twin_dir.join("outcomes.json")).map(|f| f.trials).unwrap_or_default();
@@ -188,7 +185,7 @@ const PALETTE: [&str; 6] = ["#4e79a7", "#f28e2b", "#59a14f", "#e15759", "#76b7b2
 
 /// Grouped bar chart (SVG) of the twin success rate per object kind (groups) and method (bars).
 pub fn success_svg(r: &Results) -> String {
-    let methods: Vec<crate::config::Method> = r.config.methods.clone();
+    let methods = r.summary.methods();
     let mut kinds: Vec<String> = r.summary.rows.iter().map(|x| x.kind.clone()).filter(|k| k != "all").collect();
     kinds.sort();
     kinds.dedup();
@@ -221,7 +218,7 @@ pub fn success_svg(r: &Results) -> String {
                     bar_w * 0.92,
                     bh,
                     PALETTE[mi % PALETTE.len()],
-                    m.name(),
+                    m,
                     escape(kind),
                     100.0 * rate
                 );
@@ -242,7 +239,7 @@ pub fn success_svg(r: &Results) -> String {
             PALETTE[mi % PALETTE.len()],
             x + 14.0,
             h - 13.0,
-            m.name()
+            m
         );
     }
     s += "</svg>";

@@ -55,11 +55,12 @@ fn sweep_rows(r: &Results) -> Vec<Vec<String>> {
     rows.into_iter().map(|(_, r)| r).collect()
 }
 
-fn rows_of(r: &Results, method: Method) -> impl Iterator<Item = &KindSummary> {
+fn rows_of<'a>(r: &'a Results, method: &'a str) -> impl Iterator<Item = &'a KindSummary> {
     r.summary.rows.iter().filter(move |x| x.method == method)
 }
 
-fn method_blurb(m: Method) -> &'static str {
+fn method_blurb(name: &str) -> &'static str {
+    let Some(m) = Method::from_name(name) else { return "a method added through the registry" };
     match m {
         Method::Truth => "a dense sample of the true meshes and the desk around them: the ceiling",
         Method::Sensor => "the simulated structured-light camera (top-down, Gray code + phase shift), no completion",
@@ -90,17 +91,17 @@ fn blocks(r: &Results) -> Vec<Block> {
         "Methods, each followed by the same segmentation, pose, grasp prediction and execution in the MuJoCo twin (UR3e + Robotiq 2F-85, ",
     );
     methods += &format!("{} mode, top {} grasps per object): ", r.config.twin.mode.name(), r.config.grasp.top_k);
-    methods += &r.config.methods.iter().map(|m| format!("**{}**: {}", m.name(), method_blurb(*m))).collect::<Vec<_>>().join("; ");
+    methods += &r.summary.methods().iter().map(|m| format!("**{m}**: {}", method_blurb(m))).collect::<Vec<_>>().join("; ");
     methods += ". Ground truth joins the predictions only in the scoring.";
     b.push(Block::Para(methods));
 
     b.push(Block::Heading(2, "Table I: predicted grasp quality".into()));
     b.push(Block::Para("Mean over objects of the best, top-5 mean and top-10 mean predicted score (1.1 − μ_min of the force-closure test); an object without grasps scores 0. AP: GraspNet-style average precision of the grasps against the true meshes. Paper (real mugs, incomplete → completed): max 0.7259 → 0.9327, top-5 mean 0.4799 → 0.8132, top-10 mean 0.4273 → 0.7485.".into()));
     let mut rows = Vec::new();
-    for &m in &r.config.methods {
+    for m in r.summary.methods() {
         for k in rows_of(r, m) {
             rows.push(vec![
-                m.name().into(),
+                m.into(),
                 k.kind.clone(),
                 k.objects.to_string(),
                 num(k.score_max, 4),
@@ -120,16 +121,16 @@ fn blocks(r: &Results) -> Vec<Block> {
     b.push(Block::Heading(2, "Table II: grasp execution in the twin".into()));
     b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`; `transit collision` counts the attempts for which the twin's planner found no collision-free way from home to the pre-grasp (or the robot hit something on the way), `collision` those that hit something on the approach; `unstable` counts the attempts (within the outcome columns) in which some object moved faster than 2 m/s, a failure of the simulation whose outcome is not to be trusted. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
     let mut rows = Vec::new();
-    for &m in &r.config.methods {
+    for m in r.summary.methods() {
         for k in rows_of(r, m) {
             let e = &k.execution;
             let paper = PAPER_TABLE2
                 .iter()
-                .find(|(kind, pm, _)| *kind == k.kind && *pm == m.name())
+                .find(|(kind, pm, _)| *kind == k.kind && *pm == m)
                 .map(|(_, _, v)| pct(Some(*v)))
                 .unwrap_or("–".into());
             rows.push(vec![
-                m.name().into(),
+                m.into(),
                 k.kind.clone(),
                 e.attempts.to_string(),
                 pct(k.success_rate),
@@ -168,15 +169,15 @@ fn blocks(r: &Results) -> Vec<Block> {
     b.push(Block::Heading(2, "Reconstruction".into()));
     b.push(Block::Para(format!(
         "Per object, the points of the cloud the grasp stage saw whose nearest true surface is that object's (within {:.0} mm, above the {:.0} mm desk band), against a dense sample of its true surface without the desk-contact faces; means over objects.",
-        1e3 * crate::driver::ATTRIBUTION_M,
-        1e3 * crate::driver::DESK_BAND_M
+        1e3 * crate::layout::ATTRIBUTION_M,
+        1e3 * crate::layout::DESK_BAND_M
     )));
     let mut rows = Vec::new();
-    for &m in &r.config.methods {
+    for m in r.summary.methods() {
         for k in rows_of(r, m) {
             let g = |v: &Vec<f64>, i: usize| pct(v.get(i).copied());
             rows.push(vec![
-                m.name().into(),
+                m.into(),
                 k.kind.clone(),
                 num(k.chamfer_mm, 2),
                 g(&k.accuracy, 0),
@@ -207,10 +208,10 @@ fn blocks(r: &Results) -> Vec<Block> {
 
     b.push(Block::Heading(2, "Segmentation and pose".into()));
     let mut rows = Vec::new();
-    for &m in &r.config.methods {
+    for m in r.summary.methods() {
         for k in rows_of(r, m) {
             rows.push(vec![
-                m.name().into(),
+                m.into(),
                 k.kind.clone(),
                 pct(Some(k.segmented)),
                 num(k.iou, 3),
@@ -298,10 +299,10 @@ fn blocks(r: &Results) -> Vec<Block> {
         let mut clouds = Vec::new();
         let mut grasps = Vec::new();
         for m in &s.methods {
-            let md = crate::driver::method_dir(m.method);
-            clouds.push((format!("{} cloud (colour: height 0–15 cm)", m.method.name()), fig(&format!("cloud_{md}.png"))));
+            let md = crate::layout::method_dir(&m.method);
+            clouds.push((format!("{} cloud (colour: height 0–15 cm)", m.method), fig(&format!("cloud_{md}.png"))));
             grasps.push((
-                format!("{} grasps (green success, yellow slipped, red other failure)", m.method.name()),
+                format!("{} grasps (green success, yellow slipped, red other failure)", m.method),
                 fig(&format!("grasps_{md}.png")),
             ));
         }
@@ -435,7 +436,7 @@ pub fn tables_text(r: &Results) -> String {
     for row in &r.summary.rows {
         s += &format!(
             "{:<11} {:<16} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}\n",
-            row.method.name(),
+            row.method,
             row.kind,
             pct(row.success_rate),
             row.execution.attempts,

@@ -1,7 +1,7 @@
 //! `results.json`: the benchmark's versioned results schema, its aggregation into the paper's
 //! tables, and the merge of shards. Every number carries its unit in its name (`_mm`, `_deg`,
 //! `_s`, `_mb`, `_m`) or is a share in [0, 1]; the file's `units` block says so too.
-use crate::config::{BenchConfig, Method};
+use crate::config::BenchConfig;
 use crate::grasp_eval::TableStats;
 use crate::metrics::ReconstructionMetrics;
 use anyhow::{Context, bail};
@@ -142,8 +142,8 @@ pub struct SigmaPoint {
 /// One method on one scene.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MethodResult {
-    /// The method.
-    pub method: Method,
+    /// The method's name ([`crate::registry::MethodSpec::name`]).
+    pub method: String,
     /// The first stage that failed, with its error; the figures of the later stages are absent.
     pub error: Option<String>,
     /// Points of the scene cloud the grasp stage saw.
@@ -265,8 +265,8 @@ impl Execution {
 /// Means over the objects of one kind (or of all kinds) under one method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KindSummary {
-    /// The method.
-    pub method: Method,
+    /// The method's name.
+    pub method: String,
     /// Object kind, or `all`.
     pub kind: String,
     /// Objects counted (over all scenes).
@@ -318,6 +318,19 @@ pub struct Summary {
     pub stage_s: BTreeMap<String, f64>,
 }
 
+impl Summary {
+    /// The methods of the rows, in their order (the config's).
+    pub fn methods(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        for row in &self.rows {
+            if !out.contains(&row.method.as_str()) {
+                out.push(&row.method);
+            }
+        }
+        out
+    }
+}
+
 /// The paper's own numbers, printed beside ours: (what, paper value).
 pub const PAPER_TABLE1: [(&str, f64, f64); 3] =
     [("max", 0.7259, 0.9327), ("top-5 mean", 0.4799, 0.8132), ("top-10 mean", 0.4273, 0.7485)];
@@ -334,7 +347,7 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
-fn summarise(method: Method, kind: &str, objects: &[&ObjectResult]) -> KindSummary {
+fn summarise(method: &str, kind: &str, objects: &[&ObjectResult]) -> KindSummary {
     let recon: Vec<&ReconstructionMetrics> = objects.iter().filter_map(|o| o.reconstruction.as_ref()).collect();
     let per_threshold = |f: &dyn Fn(&ReconstructionMetrics) -> &Vec<f64>| -> Vec<f64> {
         let n = recon.first().map_or(0, |r| f(r).len());
@@ -346,7 +359,7 @@ fn summarise(method: Method, kind: &str, objects: &[&ObjectResult]) -> KindSumma
     }
     let grasps: Vec<&GraspFigures> = objects.iter().filter_map(|o| o.grasps.as_ref()).collect();
     KindSummary {
-        method,
+        method: method.to_string(),
         kind: kind.into(),
         objects: objects.len(),
         chamfer_mm: mean(recon.iter().filter_map(|r| r.chamfer_mm)),
@@ -373,11 +386,11 @@ fn summarise(method: Method, kind: &str, objects: &[&ObjectResult]) -> KindSumma
 }
 
 /// Recomputes the aggregate tables from the scenes.
-pub fn summarise_scenes(methods: &[Method], scenes: &[SceneResult]) -> Summary {
+pub fn summarise_scenes(methods: &[String], scenes: &[SceneResult]) -> Summary {
     let mut rows = Vec::new();
-    for &method in methods {
+    for method in methods {
         let results: Vec<&MethodResult> =
-            scenes.iter().flat_map(|s| s.methods.iter().filter(move |m| m.method == method)).collect();
+            scenes.iter().flat_map(|s| s.methods.iter().filter(move |m| &m.method == method)).collect();
         let objects: Vec<&ObjectResult> = results.iter().flat_map(|m| m.objects.iter()).collect();
         let mut kinds: Vec<&str> = objects.iter().map(|o| o.kind.as_str()).collect();
         kinds.sort();
@@ -395,7 +408,7 @@ pub fn summarise_scenes(methods: &[Method], scenes: &[SceneResult]) -> Summary {
         }
         for m in &s.methods {
             for (k, v) in &m.stage_s {
-                *stage_s.entry(format!("{}/{k}", m.method.name())).or_insert(0.0) += v;
+                *stage_s.entry(format!("{}/{k}", m.method)).or_insert(0.0) += v;
             }
         }
     }
@@ -450,9 +463,7 @@ impl Results {
             .iter()
             .flat_map(|s| {
                 s.error.iter().map(move |e| format!("{}: {e}", s.key)).chain(
-                    s.methods
-                        .iter()
-                        .filter_map(move |m| m.error.as_ref().map(|e| format!("{} / {}: {e}", s.key, m.method.name()))),
+                    s.methods.iter().filter_map(move |m| m.error.as_ref().map(|e| format!("{} / {}: {e}", s.key, m.method))),
                 )
             })
             .collect()
@@ -507,7 +518,7 @@ impl Results {
             bail!("scene {k} is not in config {}", first.config.name);
         }
         scenes.shrink_to_fit();
-        let summary = summarise_scenes(&first.config.methods, &scenes);
+        let summary = summarise_scenes(&first.config.method_names(), &scenes);
         Ok(Results {
             schema_version: SCHEMA_VERSION,
             glassgrasp_version: first.glassgrasp_version.clone(),
@@ -606,13 +617,16 @@ pub fn tolerances(overrides: &[String]) -> anyhow::Result<BTreeMap<&'static str,
 pub fn compare(a: &Results, b: &Results, tolerances: &BTreeMap<&'static str, f64>) -> Vec<Change> {
     let mut out = Vec::new();
     let find =
-        |r: &Results, method: Method, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
-    let mut keys: Vec<(Method, String)> =
-        a.summary.rows.iter().chain(&b.summary.rows).map(|r| (r.method, r.kind.clone())).collect();
-    keys.sort();
-    keys.dedup();
+        |r: &Results, method: &str, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
+    // Rows in the order the results list them (methods in config order).
+    let mut keys: Vec<(String, String)> = Vec::new();
+    for r in a.summary.rows.iter().chain(&b.summary.rows) {
+        if !keys.iter().any(|(m, k)| *m == r.method && *k == r.kind) {
+            keys.push((r.method.clone(), r.kind.clone()));
+        }
+    }
     for (method, kind) in keys {
-        let (ra, rb) = (find(a, method, &kind), find(b, method, &kind));
+        let (ra, rb) = (find(a, &method, &kind), find(b, &method, &kind));
         for f in &FIGURES {
             let tolerance = tolerances.get(f.name).copied().unwrap_or(f.tolerance);
             let before = ra.as_ref().and_then(f.get);
@@ -629,7 +643,7 @@ pub fn compare(a: &Results, b: &Results, tolerances: &BTreeMap<&'static str, f64
                 _ => false,
             };
             if before != after {
-                out.push(Change { row: format!("{}/{kind}", method.name()), figure: f.name, before, after, regression });
+                out.push(Change { row: format!("{method}/{kind}"), figure: f.name, before, after, regression });
             }
         }
     }
@@ -670,17 +684,17 @@ mod tests {
         let objects = [object("mug", 3, 10, Some(0.9)), object("mug", 0, 10, None), object("cup", 10, 10, Some(0.5))];
         let refs: Vec<&ObjectResult> = objects.iter().collect();
         let mug: Vec<&ObjectResult> = refs.iter().copied().filter(|o| o.kind == "mug").collect();
-        let row = summarise(Method::Nerf, "mug", &mug);
+        let row = summarise("nerf", "mug", &mug);
         assert_eq!(row.execution.attempts, 20);
         assert_eq!(row.success_rate, Some(0.15));
         assert!((row.score_max.unwrap() - 0.45).abs() < 1e-12, "the object without grasps scores 0");
-        let all = summarise(Method::Nerf, "all", &refs);
+        let all = summarise("nerf", "all", &refs);
         assert_eq!(all.success_rate, Some(13.0 / 30.0));
     }
 
     #[test]
     fn compare_flags_only_changes_worse_than_the_tolerance() {
-        let row = |rate: f64| KindSummary { success_rate: Some(rate), ..summarise(Method::Truth, "mug", &[]) };
+        let row = |rate: f64| KindSummary { success_rate: Some(rate), ..summarise("truth", "mug", &[]) };
         let results = |rate: f64| Results {
             schema_version: SCHEMA_VERSION,
             glassgrasp_version: "t".into(),

@@ -501,7 +501,7 @@ fn nerf_checkpoints() {
 fn reseal_fnv_tail(b: &mut [u8]) {
     if b.len() >= 8 {
         let body = b.len() - 8;
-        let sum = pipeline::complete::prior::fnv1a64(&b[..body]);
+        let sum = pipeline::nn::fnv1a64(&b[..body]);
         b[body..].copy_from_slice(&sum.to_le_bytes());
     }
 }

@@ -219,7 +219,7 @@ fn grasp_and_complete_refuse_bad_arguments_before_writing() {
 #[test]
 fn complete_substitutes_a_segment_by_its_point_indices_and_refuses_another_cloud() {
     use pipeline::complete::CompletionFile;
-    use pipeline::segment::{SegmentIds, SegmentationFile};
+    use pipeline::segmentation::{SegmentIds, SegmentationFile};
     use pipeline::stage_file::StageFile;
     let dir = tmp("complete-cloud");
     let (cloud, seg) = segmented(&dir);

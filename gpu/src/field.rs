@@ -3,7 +3,8 @@
 //! [`FIELD_CAPACITY`] samples.
 use crate::context::{AdapterChoice, GpuContext};
 use crate::error::Result;
-use crate::network::{GpuNerf, Kernels};
+use crate::kernels::Kernels;
+use crate::network::GpuNerf;
 use crate::shaders::SampleRecord;
 use glam::Vec3;
 use pipeline::nerf::{NerfModel, RadianceField};

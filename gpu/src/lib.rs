@@ -15,6 +15,7 @@
 pub mod context;
 pub mod error;
 pub mod field;
+pub mod kernels;
 pub mod mlp;
 pub mod network;
 pub mod shaders;
@@ -23,5 +24,6 @@ pub mod trainer;
 pub use context::{AdapterChoice, GpuContext};
 pub use error::{GpuError, Result};
 pub use field::GpuField;
-pub use network::{GpuNerf, Kernels};
+pub use kernels::Kernels;
+pub use network::GpuNerf;
 pub use trainer::GpuTrainer;

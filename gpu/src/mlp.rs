@@ -2,7 +2,7 @@
 //! layers over fixed activation buffers, the pieces [`crate::network::GpuNerf`] is made of.
 use crate::context::{GpuContext, Kernel, groups};
 use crate::error::{GpuError, Result};
-use crate::network::{Kernels, MAX_LAYER_WIDTH};
+use crate::kernels::{Kernels, MAX_LAYER_WIDTH};
 use crate::shaders::{Act, AdamDims, DenseDims};
 use pipeline::nn::{Activation, AdamConfig, AdamState, Mlp};
 

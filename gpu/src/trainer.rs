@@ -14,7 +14,8 @@
 //! estimator, and reaches the CPU's held-out PSNR (`gpu/tests/train.rs`).
 use crate::context::{AdapterChoice, GpuContext, groups};
 use crate::error::{GpuError, Result};
-use crate::network::{GpuNerf, Kernels, ModelMoments};
+use crate::kernels::Kernels;
+use crate::network::{GpuNerf, ModelMoments};
 use crate::shaders::{CameraRecord, LOSS_TENSOR, RayRecord, StepDims};
 use pipeline::nerf::model::ColorLoss;
 use pipeline::nerf::{BackgroundMode, Dataset, StepStats, Trainer};

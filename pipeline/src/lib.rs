@@ -10,6 +10,7 @@ pub mod nerf;
 pub mod nn;
 pub mod pose;
 pub mod segment;
+pub mod segmentation;
 pub mod stage_file;
 
 pub use cloud::PointCloud;

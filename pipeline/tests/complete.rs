@@ -5,7 +5,6 @@ use pipeline::PointCloud;
 use pipeline::cloud::metrics::compare_surfaces;
 use pipeline::complete::decoder::DecoderConfig;
 use pipeline::complete::evaluate::{PartialViewConfig, compare_to_surface, synthetic_observation};
-use pipeline::complete::prior::fnv1a64;
 use pipeline::complete::sdf::{MeshSdf, SampleConfig, sample_sdf};
 use pipeline::complete::shapes::ShapeSetConfig;
 use pipeline::complete::surface::GridConfig;
@@ -14,6 +13,7 @@ use pipeline::complete::{
     CompletionConfig, Observation, Prior, PriorConfig, TrainConfig, UnitFrame, complete, mean_shape, substitute, train_prior,
     training_set,
 };
+use pipeline::nn::fnv1a64;
 use scenes::Pose;
 use scenes::glassware::{CylindricalCup, Glassware};
 use std::path::Path;

@@ -2,8 +2,8 @@
 //! functions `glassgrasp prior train --config priors/mug.toml` runs (so the same bytes on the
 //! same CPU). Minutes of work, so ignored by default:
 //! `cargo test --release -p pipeline --test complete_retrain -- --ignored --nocapture`.
-use pipeline::complete::prior::fnv1a64;
 use pipeline::complete::{PriorConfig, train_prior, training_set};
+use pipeline::nn::fnv1a64;
 use std::path::Path;
 use std::time::Instant;
 

@@ -211,7 +211,7 @@ fn a_checkpoint_with_a_zero_width_layer_is_an_error_not_a_panic() {
 /// Replaces the trailing checksum of an edited checkpoint with that of its new contents.
 fn reseal(bytes: &mut Vec<u8>) {
     bytes.truncate(bytes.len() - 8);
-    let sum = pipeline::complete::prior::fnv1a64(bytes);
+    let sum = pipeline::nn::fnv1a64(bytes);
     bytes.extend_from_slice(&sum.to_le_bytes());
 }
 

@@ -127,7 +127,7 @@ impl EnvironmentSampler {
                 let mut lum = 0.0f64;
                 for (a, b) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
                     let l = radiance(direction((i as f32 + a) / width as f32, (j as f32 + b) / height as f32));
-                    lum += crate::scene::luminance(l).max(0.0) as f64 / 4.0;
+                    lum += crate::sampling::luminance(l).max(0.0) as f64 / 4.0;
                 }
                 let omega = cell_solid_angle(j, width, height) as f64;
                 weight[j * width + i] = lum * omega;

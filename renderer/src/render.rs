@@ -18,7 +18,7 @@ use crate::scene::RenderScene;
 use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
 use scenes::frame::TransformsJson;
-use scenes::spec::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SPP, MAX_VIEW_MEMORY_BYTES, MIN_IMAGE_SIDE};
+use scenes::limits::{MAX_DEPTH, MAX_IMAGE_SIDE, MAX_SPP, MAX_VIEW_MEMORY_BYTES, MIN_IMAGE_SIDE};
 use scenes::{Camera, RenderSettings, ResolvedScene, Rig};
 use std::path::Path;
 use std::time::Instant;
@@ -84,9 +84,9 @@ impl RenderOptions {
         }
     }
 
-    /// Checks every setting against the limits scene specs have ([`scenes::spec::MAX_SPP`],
-    /// [`scenes::spec::MAX_DEPTH`], image sides within [`scenes::spec::MIN_IMAGE_SIDE`] …
-    /// [`scenes::spec::MAX_IMAGE_SIDE`]); the error names the setting and value.
+    /// Checks every setting against the limits scene specs have ([`scenes::limits::MAX_SPP`],
+    /// [`scenes::limits::MAX_DEPTH`], image sides within [`scenes::limits::MIN_IMAGE_SIDE`] …
+    /// [`scenes::limits::MAX_IMAGE_SIDE`]); the error names the setting and value.
     pub fn validate(&self) -> Result<()> {
         if !(1..=MAX_SPP).contains(&self.spp) {
             return Err(RenderError::setting("spp", self.spp, format!("must be in 1 … {MAX_SPP}")));
@@ -258,7 +258,7 @@ pub fn planned_rigs(scene: &ResolvedScene, opts: &RenderOptions) -> Result<Vec<R
             }
             for c in &cameras {
                 // A size that follows the aspect may fall outside the limits the other one met.
-                scenes::spec::check_image(&format!("rig `{}` camera `{}` (as rendered)", r.name, c.name), c.width, c.height)?;
+                scenes::limits::check_image(&format!("rig `{}` camera `{}` (as rendered)", r.name, c.name), c.width, c.height)?;
                 if !(c.fx > 0.0 && c.fy > 0.0) {
                     return Err(RenderError::InvalidScene(format!(
                         "camera `{}` of rig `{}` has an empty image or focal length",

@@ -80,6 +80,12 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// 1 / π.
 pub const INV_PI: f32 = 1.0 / PI;
 
+/// Rec. 709 luminance of linear RGB: the weight of sampling by power (lights, environment,
+/// path branches).
+pub fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

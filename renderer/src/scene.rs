@@ -4,6 +4,7 @@ use crate::envmap::{EnvironmentSampler, LatLongMap};
 use crate::error::{RenderError, Result};
 use crate::geometry::Geometry;
 use crate::media::Boundary;
+use crate::sampling::luminance;
 use glam::Vec3;
 use scenes::{AreaLight, Environment, Material, ResolvedScene, TriMesh};
 
@@ -234,9 +235,4 @@ impl RenderScene {
         }
         best
     }
-}
-
-/// Rec. 709 luminance of linear RGB.
-pub fn luminance(c: Vec3) -> f32 {
-    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
 }

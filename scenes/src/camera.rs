@@ -73,11 +73,11 @@ impl Camera {
     }
 
     /// Checks a camera read from a file: its name (a file stem), image size within the limits of
-    /// [`crate::spec::check_image`], finite positive focal lengths, a finite principal point and a
+    /// [`crate::limits::check_image`], finite positive focal lengths, a finite principal point and a
     /// valid pose; `field` names the camera (`rigs[0].cameras[3]`) in errors.
     pub fn validate(&self, field: &str) -> Result<()> {
         check_file_stem(&format!("{field}.name"), &self.name)?;
-        crate::spec::check_image(field, self.width, self.height)?;
+        crate::limits::check_image(field, self.width, self.height)?;
         for (name, v) in [("fx", self.fx), ("fy", self.fy)] {
             if !(v.is_finite() && v > 0.0 && v <= 1e6) {
                 return Err(SceneError::invalid(format!("{field}.{name}"), v, "must be a focal length within (0, 1e6] px"));

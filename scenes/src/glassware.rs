@@ -2,6 +2,7 @@
 //! (origin at the centre of the base, z up, a mug's handle along +x) and analytic volumes.
 use crate::error::{Result, SceneError};
 use crate::lathe::{Azimuth, revolve, sweep_tube};
+use crate::limits::check_range;
 use crate::mesh::TriMesh;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -108,15 +109,6 @@ pub enum Glassware {
     Mug(Mug),
     /// Wine glass.
     WineGlass(WineGlass),
-}
-
-/// Checks `value` lies in `[lo, hi]`, naming `field` otherwise.
-pub(crate) fn check_range(field: &str, value: f32, lo: f32, hi: f32) -> Result<()> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(SceneError::invalid(field, value, format!("must be within [{lo}, {hi}]")))
-    }
 }
 
 /// Cross-section area factor k with area = k r²: π for a circle, (n/2) sin(2π/n) for an n-gon of

@@ -1,6 +1,6 @@
 //! Light sources: rectangular area lights and the environment.
 use crate::error::Result;
-use crate::glassware::check_range;
+use crate::limits::check_range;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;

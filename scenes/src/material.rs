@@ -1,6 +1,6 @@
 //! Materials and procedural textures. Colours are linear RGB reflectances in [0, 1].
 use crate::error::Result;
-use crate::glassware::check_range;
+use crate::limits::check_range;
 use crate::rng;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};

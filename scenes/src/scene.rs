@@ -4,13 +4,12 @@
 use crate::camera::{Rig, check_file_stem};
 use crate::error::{Result, SceneError};
 use crate::glassware::Glassware;
-use crate::glassware::check_range;
 use crate::lathe::{Azimuth, revolve};
 use crate::light::{AreaLight, Environment};
+use crate::limits::{MAX_DEPTH, MAX_SPP, check_range};
 use crate::material::{Material, Texture};
 use crate::mesh::{TriMesh, write_atomic};
 use crate::pose::Pose;
-use crate::spec::{MAX_DEPTH, MAX_SPP, PRESETS, SceneSpec};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -203,35 +202,6 @@ impl SceneObject {
 pub const BELOW_DESK_TOLERANCE: f32 = 1e-4;
 /// How far, m, two objects' bounding cylinders may intersect in a `scene.json` (rounding only).
 pub const OVERLAP_TOLERANCE: f32 = 1e-4;
-
-/// The scene a command's `--scene` argument names: a `scene.json` (by its extension), a preset
-/// of [`PRESETS`] or a spec TOML file, resolved. `seed` overrides the seed: a spec's (which
-/// changes the layout) or a `scene.json`'s recorded seed (the seed of the random numbers of
-/// whatever the command does with it). An argument that is neither a preset nor a readable file
-/// is an error that lists the presets.
-pub fn load_scene(arg: &str, seed: Option<u64>) -> Result<ResolvedScene> {
-    if arg.ends_with(".json") {
-        let mut scene = ResolvedScene::load(Path::new(arg))?;
-        if let Some(seed) = seed {
-            scene.seed = seed;
-        }
-        return Ok(scene);
-    }
-    let mut spec = if PRESETS.iter().any(|(name, _)| *name == arg) {
-        SceneSpec::load(arg)?
-    } else {
-        let text = std::fs::read_to_string(arg).map_err(|e| SceneError::UnknownScene {
-            arg: arg.to_string(),
-            presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-            reason: e.to_string(),
-        })?;
-        SceneSpec::from_toml(&text, Path::new(arg))?
-    };
-    if let Some(seed) = seed {
-        spec.seed = seed;
-    }
-    spec.resolve()
-}
 
 /// The desk: a slab whose top face is the world plane z = 0, centred on the origin.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

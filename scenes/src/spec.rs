@@ -2,8 +2,9 @@
 //! from. A spec plus its seed determines the resolved scene completely.
 use crate::camera::{Camera, Rig, orbit_positions};
 use crate::error::{Result, SceneError};
-use crate::glassware::{CylindricalCup, Glassware, Mug, PrismaticCup, WineGlass, check_range};
+use crate::glassware::{CylindricalCup, Glassware, Mug, PrismaticCup, WineGlass};
 use crate::light::{AreaLight, Environment};
+use crate::limits::{check_image, check_range};
 use crate::material::{IOR_GLASS_DEFAULT, IOR_WATER, Material, Texture};
 use crate::pose::Pose;
 use crate::rng::Stream;
@@ -541,20 +542,38 @@ fn default_environment() -> Environment {
     Environment::Sky { zenith: [0.9, 0.95, 1.0], horizon: [0.7, 0.7, 0.68], ground: [0.25, 0.22, 0.2] }
 }
 
-/// Smallest image side a spec, a `scene.json` or a render override may ask for, px.
-pub const MIN_IMAGE_SIDE: u32 = 8;
-/// Largest image side a spec, a `scene.json` or a render override may ask for, px.
-pub const MAX_IMAGE_SIDE: u32 = 8192;
-/// Most samples per pixel a spec, a `scene.json` or a render override may ask for.
-pub const MAX_SPP: u32 = 1 << 16;
-/// Longest path (scattering events) a spec, a `scene.json` or a render override may ask for.
-pub const MAX_DEPTH: u32 = 1024;
-/// Most memory, bytes, the buffers of one rendered view (image, ground truth, tiles and encoder,
-/// as estimated by the renderer) may take: 4 GiB.
-pub const MAX_VIEW_MEMORY_BYTES: u64 = 4 << 30;
 /// Layouts [`SceneSpec::resolve`] draws (from sub-seeds of the seed) before it gives up placing
 /// the objects.
 pub const LAYOUT_ROUNDS: usize = 16;
+
+/// The scene a command's `--scene` argument names: a `scene.json` (by its extension), a preset
+/// of [`PRESETS`] or a spec TOML file, resolved. `seed` overrides the seed: a spec's (which
+/// changes the layout) or a `scene.json`'s recorded seed (the seed of the random numbers of
+/// whatever the command does with it). An argument that is neither a preset nor a readable file
+/// is an error that lists the presets.
+pub fn load_scene(arg: &str, seed: Option<u64>) -> Result<ResolvedScene> {
+    if arg.ends_with(".json") {
+        let mut scene = ResolvedScene::load(Path::new(arg))?;
+        if let Some(seed) = seed {
+            scene.seed = seed;
+        }
+        return Ok(scene);
+    }
+    let mut spec = if PRESETS.iter().any(|(name, _)| *name == arg) {
+        SceneSpec::load(arg)?
+    } else {
+        let text = std::fs::read_to_string(arg).map_err(|e| SceneError::UnknownScene {
+            arg: arg.to_string(),
+            presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            reason: e.to_string(),
+        })?;
+        SceneSpec::from_toml(&text, Path::new(arg))?
+    };
+    if let Some(seed) = seed {
+        spec.seed = seed;
+    }
+    spec.resolve()
+}
 
 /// Presets shipped in `scenes/presets/`, by name.
 pub const PRESETS: [(&str, &str); 2] =
@@ -879,21 +898,6 @@ impl SceneSpec {
         }
         Ok(objects)
     }
-}
-
-/// Checks an image size against [`MIN_IMAGE_SIDE`] … [`MAX_IMAGE_SIDE`]; `prefix` names the
-/// fields (`<prefix>.width`, `<prefix>.height`).
-pub fn check_image(prefix: &str, w: u32, h: u32) -> Result<()> {
-    for (name, v) in [("width", w), ("height", h)] {
-        if !(MIN_IMAGE_SIDE..=MAX_IMAGE_SIDE).contains(&v) {
-            return Err(SceneError::invalid(
-                format!("{prefix}.{name}"),
-                v,
-                format!("must be within [{MIN_IMAGE_SIDE}, {MAX_IMAGE_SIDE}] pixels"),
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// A saturated but light colour from a hue in [0, 1).

@@ -16,7 +16,7 @@ use super::decoder::{DecoderConfig, SdfDecoder};
 use super::sdf::SampleConfig;
 use super::shapes::ShapeSetConfig;
 use crate::error::{PipelineError, Result};
-use crate::nn::AdamConfig;
+use crate::nn::{AdamConfig, fnv1a64};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -170,11 +170,6 @@ pub struct Prior {
     pub codes: Vec<f32>,
     /// The training summary, when it came from a training run.
     pub report: Option<TrainReport>,
-}
-
-/// FNV-1a 64 of `bytes`.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
 }
 
 impl Prior {

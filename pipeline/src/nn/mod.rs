@@ -26,3 +26,8 @@ pub use dense::{Dense, DenseGrad};
 pub use hash::{HashEncoding, HashEncodingConfig, SUPPORTED_FEATURES};
 pub use mlp::{Mlp, MlpCache, MlpConfig};
 pub use sh::{SH_OUTPUTS, sh_backward, sh_forward};
+
+/// FNV-1a 64 of `bytes`: the checksum of the binary weight files (`GGPRIOR`, `GGNERF`).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}

@@ -29,11 +29,9 @@
 //!    hold desk points) stands on the desk in its own occlusion shadow: a box or can seen only from
 //!    above by a top-down camera. A floater in front of desk the cloud does show (NeRF fog) is
 //!    still dropped.
-pub mod file;
 pub mod plane;
 pub mod region;
 
-pub use file::{PoseEstimate, SegmentEntry, SegmentIds, SegmentationFile};
 pub use plane::{DeskPlane, PlaneConfig, fit_desk_plane};
 
 use crate::cloud::{NeighbourIndex, NormalOrientation, PointCloud, estimate_normals, knn_graph, local_pca};
