@@ -121,9 +121,8 @@ fn key(p: Vec3) -> [u32; 3] {
 /// plane (`normal`, `offset`).
 type SegmentsAndPlane = (Vec<(u32, PointCloud)>, (Vec3, f32));
 
-/// Reads a segmentation folder's `segmentation.json` and the object clouds it lists.
-fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
-    let seg = SegmentationFile::read_from(dir)?;
+/// The object clouds a segmentation folder's `segmentation.json` (`seg`, read from `dir`) lists.
+fn read_segments(dir: &Path, seg: &SegmentationFile) -> anyhow::Result<SegmentsAndPlane> {
     let mut out = Vec::new();
     for s in &seg.segments {
         let id = u32::try_from(s.id)
@@ -133,6 +132,15 @@ fn read_segments(dir: &Path) -> anyhow::Result<SegmentsAndPlane> {
         out.push((id, read_ply(&dir.join(&s.ply))?));
     }
     Ok((out, (seg.plane.normal, seg.plane.offset)))
+}
+
+/// What a prediction runs on: the object clouds (by id), the background, the desk plane the
+/// gripper stays above (`normal`, `offset`), and the truth scene's name when it is scored.
+struct Inputs {
+    objects: Vec<(u32, PointCloud)>,
+    background: PointCloud,
+    support: Option<(Vec3, f32)>,
+    truth_name: Option<String>,
 }
 
 /// Runs the subcommand.
@@ -150,60 +158,100 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     pipeline::cloud::ply::check_output_folder(&args.out)?;
     let truth_scene = args.truth.as_deref().map(load_scene).transpose()?;
     let t_read = Instant::now();
-    let mut truth_name = args.truth.clone();
-    // The desk plane the gripper must stay above: the segmentation's fit, or in --sample mode
-    // the plane the sampled desk lies in (z = 0).
-    let mut support = None;
-    let (objects, background) = if let Some(spec) = &args.sample {
-        let scene = load_scene(spec)?;
-        let (objects, desk) = sample_truth(&scene, args.points_per_object, args.seed);
-        let mut all = desk.clone();
-        for (id, c) in &objects {
-            all.extend(c);
-            write_ply(&args.out.join(format!("objects/object_{id:02}.ply")), c, PlyEncoding::BinaryLittleEndian)?;
-        }
-        write_ply(&args.out.join("cloud.ply"), &all, PlyEncoding::BinaryLittleEndian)?;
-        truth_name.get_or_insert_with(|| spec.clone());
-        support = Some((Vec3::Z, 0.0));
-        (objects, desk)
-    } else {
-        let Some(cloud_path) = &args.cloud else { bail!("give --cloud with --segments or --objects, or --sample") };
-        let cloud = read_ply(cloud_path)?;
-        let objects = if let Some(dir) = &args.segments {
-            // Scored against a scene, segments take the instance ids of the objects they cover,
-            // matched as the benchmark's `match` stage does (into `<out>/match/`).
-            let dir = match &truth_scene {
-                Some(scene) if SegmentationFile::read_from(dir)?.ids == SegmentIds::Discovery => {
-                    let matched = args.out.join("match");
-                    let surfaces = crate::join::reference_surfaces(scene);
-                    crate::join::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
-                    matched
-                }
-                _ => dir.clone(),
-            };
-            let (objects, plane) = read_segments(&dir)?;
-            support = Some(plane);
-            objects
-        } else if !args.objects.is_empty() {
-            args.objects.iter().enumerate().map(|(i, p)| Ok((i as u32, read_ply(p)?))).collect::<anyhow::Result<Vec<_>>>()?
-        } else {
-            bail!("give --segments <dir> or --objects <ply …> with --cloud");
-        };
-        let taken: HashSet<[u32; 3]> = objects.iter().flat_map(|(_, c)| c.points.iter().map(|&p| key(p))).collect();
-        let rest: Vec<Vec3> = cloud.points.iter().copied().filter(|&p| !taken.contains(&key(p))).collect();
-        (objects, PointCloud::from_points(rest))
+    let inputs = match &args.sample {
+        Some(spec) => sampled_inputs(&args, spec)?,
+        None => cloud_inputs(&args, truth_scene.as_ref())?,
     };
     let read_s = t_read.elapsed().as_secs_f64();
-    let refs: Vec<(u32, &PointCloud)> = objects.iter().map(|(id, c)| (*id, c)).collect();
-    let mut scene = GraspScene::new(&refs, &background)?;
-    if let Some((n, d)) = support {
+    let refs: Vec<(u32, &PointCloud)> = inputs.objects.iter().map(|(id, c)| (*id, c)).collect();
+    let mut scene = GraspScene::new(&refs, &inputs.background)?;
+    if let Some((n, d)) = inputs.support {
         scene = scene.with_support(n, d)?;
     }
     let t0 = Instant::now();
+    let prediction = predict(&scene, &config)?;
+    let predict_s = t0.elapsed().as_secs_f64();
+    io::write_prediction(&args.out, &prediction)?;
+    print_prediction(&inputs, &prediction, predict_s);
+    if let Some(truth) = &inputs.truth_name {
+        let scene = match truth_scene {
+            Some(scene) => scene,
+            None => load_scene(truth)?,
+        };
+        let candidates: u64 = prediction.objects.iter().map(|o| o.candidates).sum();
+        let t1 = Instant::now();
+        let eval = grasp_eval::evaluate(&scene, &prediction.grasps, &config.gripper, args.ap_top_k)?;
+        let eval_s = t1.elapsed().as_secs_f64();
+        print_evaluation(&eval, eval_s);
+        let report = grasp_eval::GraspEvalFile {
+            format_version: grasp_eval::GraspEvalFile::FORMAT_VERSION,
+            truth: truth.clone(),
+            timings_s: grasp_eval::GraspTimings { read: read_s, predict: predict_s, evaluate: eval_s },
+            candidates,
+            threads: rayon::current_num_threads(),
+            config,
+            evaluation: eval,
+        };
+        report.write_to(&args.out)?;
+    }
+    println!("wrote {}", args.out.join("grasps.npy").display());
+    Ok(())
+}
+
+/// `--sample`: clouds sampled from the true meshes, written into the output folder; the desk
+/// plane is z = 0, and the scene is the truth.
+fn sampled_inputs(args: &Args, spec: &str) -> anyhow::Result<Inputs> {
+    let scene = load_scene(spec)?;
+    let (objects, desk) = sample_truth(&scene, args.points_per_object, args.seed);
+    let mut all = desk.clone();
+    for (id, c) in &objects {
+        all.extend(c);
+        write_ply(&args.out.join(format!("objects/object_{id:02}.ply")), c, PlyEncoding::BinaryLittleEndian)?;
+    }
+    write_ply(&args.out.join("cloud.ply"), &all, PlyEncoding::BinaryLittleEndian)?;
+    let truth_name = Some(args.truth.clone().unwrap_or_else(|| spec.to_string()));
+    Ok(Inputs { objects, background: desk, support: Some((Vec3::Z, 0.0)), truth_name })
+}
+
+/// `--cloud` with `--segments` (the desk plane is the segmentation's) or `--objects`; the
+/// background is every point of the cloud in no object.
+fn cloud_inputs(args: &Args, truth_scene: Option<&ResolvedScene>) -> anyhow::Result<Inputs> {
+    let Some(cloud_path) = &args.cloud else { bail!("give --cloud with --segments or --objects, or --sample") };
+    let cloud = read_ply(cloud_path)?;
+    let mut support = None;
+    let objects = if let Some(dir) = &args.segments {
+        let seg = SegmentationFile::read_from(dir)?;
+        // Scored against a scene, segments take the instance ids of the objects they cover,
+        // matched as the benchmark's `match` stage does (into `<out>/match/`).
+        let (dir, seg) = match truth_scene {
+            Some(scene) if seg.ids == SegmentIds::Discovery => {
+                let matched = args.out.join("match");
+                let surfaces = crate::join::reference_surfaces(scene);
+                crate::join::match_segments(scene, &cloud, &surfaces, dir, &Default::default(), &matched)?;
+                let seg = SegmentationFile::read_from(&matched)?;
+                (matched, seg)
+            }
+            _ => (dir.clone(), seg),
+        };
+        let (objects, plane) = read_segments(&dir, &seg)?;
+        support = Some(plane);
+        objects
+    } else if !args.objects.is_empty() {
+        args.objects.iter().enumerate().map(|(i, p)| Ok((i as u32, read_ply(p)?))).collect::<anyhow::Result<Vec<_>>>()?
+    } else {
+        bail!("give --segments <dir> or --objects <ply …> with --cloud");
+    };
+    let taken: HashSet<[u32; 3]> = objects.iter().flat_map(|(_, c)| c.points.iter().map(|&p| key(p))).collect();
+    let rest: Vec<Vec3> = cloud.points.iter().copied().filter(|&p| !taken.contains(&key(p))).collect();
+    Ok(Inputs { objects, background: PointCloud::from_points(rest), support, truth_name: args.truth.clone() })
+}
+
+/// The prediction, with a progress bar over the seeds.
+fn predict(scene: &GraspScene, config: &GraspConfig) -> anyhow::Result<pipeline::grasp::GraspPrediction> {
     let progress = std::sync::OnceLock::new();
     let prediction = predict_with_progress(
-        &scene,
-        &config,
+        scene,
+        config,
         &|seeds| {
             progress.get_or_init(|| {
                 crate::progress::Progress::new(
@@ -223,13 +271,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = progress.get() {
         p.finish();
     }
-    let predict_s = t0.elapsed().as_secs_f64();
-    io::write_prediction(&args.out, &prediction)?;
+    Ok(prediction)
+}
+
+/// Prints the counts and timings of a prediction, and per object its rejections and Table I
+/// statistics.
+fn print_prediction(inputs: &Inputs, prediction: &pipeline::grasp::GraspPrediction, predict_s: f64) {
     let candidates: u64 = prediction.objects.iter().map(|o| o.candidates).sum();
     println!(
         "{} objects, {} background points: {} candidates in {:.3} s ({:.0} candidates/s, {} threads), {} grasps kept",
-        objects.len(),
-        background.len(),
+        inputs.objects.len(),
+        inputs.background.len(),
         candidates,
         predict_s,
         candidates as f64 / predict_s.max(1e-9),
@@ -265,43 +317,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(reason) = &prediction.reason {
         println!("no grasps: {reason}");
     }
-    if let Some(truth) = &truth_name {
-        let scene = match truth_scene {
-            Some(scene) => scene,
-            None => load_scene(truth)?,
-        };
-        let t1 = Instant::now();
-        let eval = grasp_eval::evaluate(&scene, &prediction.grasps, &config.gripper, args.ap_top_k)?;
-        let eval_s = t1.elapsed().as_secs_f64();
-        for o in &eval.objects {
-            println!(
-                "truth {:>3} {:<16} grasps {:>3}: collision {} empty {} wrong object {} contacts {}; AP {:.3} (AP0.4 {:.3}, AP0.8 {:.3})",
-                o.object_id,
-                o.name,
-                o.table.count,
-                o.collision,
-                o.empty,
-                o.wrong_object,
-                o.with_contacts,
-                o.ap.ap,
-                o.ap.ap_mu[1],
-                o.ap.ap_mu[3]
-            );
-        }
-        println!("scene AP@{} {:.3}; truth evaluation {:.3} s", eval.scene_ap.top_k, eval.scene_ap.ap, eval_s);
-        let report = grasp_eval::GraspEvalFile {
-            format_version: grasp_eval::GraspEvalFile::FORMAT_VERSION,
-            truth: truth.clone(),
-            timings_s: grasp_eval::GraspTimings { read: read_s, predict: predict_s, evaluate: eval_s },
-            candidates,
-            threads: rayon::current_num_threads(),
-            config,
-            evaluation: eval,
-        };
-        report.write_to(&args.out)?;
+}
+
+/// Prints the evaluation against the truth per object and for the scene.
+fn print_evaluation(eval: &grasp_eval::GraspEval, eval_s: f64) {
+    for o in &eval.objects {
+        println!(
+            "truth {:>3} {:<16} grasps {:>3}: collision {} empty {} wrong object {} contacts {}; AP {:.3} (AP0.4 {:.3}, AP0.8 {:.3})",
+            o.object_id,
+            o.name,
+            o.table.count,
+            o.collision,
+            o.empty,
+            o.wrong_object,
+            o.with_contacts,
+            o.ap.ap,
+            o.ap.ap_mu[1],
+            o.ap.ap_mu[3]
+        );
     }
-    println!("wrote {}", args.out.join("grasps.npy").display());
-    Ok(())
+    println!("scene AP@{} {:.3}; truth evaluation {:.3} s", eval.scene_ap.top_k, eval.scene_ap.ap, eval_s);
 }
 
 fn fmt(v: Option<f64>) -> String {

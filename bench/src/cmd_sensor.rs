@@ -174,21 +174,7 @@ fn classify(scene: &RenderScene, resolved: &ResolvedScene, frame: &SensorFrame) 
 /// Runs the subcommand.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let resolved = scenes::load_scene(&args.scene, args.seed)?;
-    let mut cfg = SensorConfig {
-        model: match args.model {
-            ModelArg::StructuredLight => SensorModel::StructuredLight,
-            ModelArg::Tof => SensorModel::TimeOfFlight,
-        },
-        seed: resolved.seed,
-        ..SensorConfig::default()
-    };
-    if let Some(b) = args.baseline {
-        cfg.baseline_m = b;
-    }
-    if let Some(e) = args.exposure_ms {
-        cfg.exposure_ms = e;
-    }
-    cfg.validate()?;
+    let cfg = sensor_config(&args, resolved.seed)?;
     let rig = resolved.rig(&args.rig).with_context(|| {
         let names: Vec<&str> = resolved.rigs.iter().map(|r| r.name.as_str()).collect();
         format!("the scene has no rig `{}` (it has: {})", args.rig, names.join(", "))
@@ -242,40 +228,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         views.push(ViewReport { camera: name.clone(), seconds, status, points: points.len(), classes });
         all_points.extend(points);
     }
-    let objects = if args.no_eval {
-        None
-    } else {
-        let index = if all_points.is_empty() { None } else { Some(NeighbourIndex::build(&all_points)?) };
-        let mut out = Vec::new();
-        for o in &resolved.objects {
-            let mesh = o.world_mesh();
-            let n = (mesh.area() * SURFACE_DENSITY).ceil() as usize;
-            let truth: Vec<Vec3> =
-                mesh.sample_surface(n, scenes::rng::hash(resolved.seed, &[o.id as u64])).into_iter().map(|s| s.0).collect();
-            let share = |t: f32| match &index {
-                Some(ix) if !truth.is_empty() => {
-                    truth.iter().filter(|p| ix.knn(**p, 1).first().is_some_and(|nb| nb.distance <= t)).count() as f64
-                        / truth.len() as f64
-                }
-                _ => 0.0,
-            };
-            let r = ObjectReport {
-                name: o.name.clone(),
-                kind: o.shape.kind().to_string(),
-                glass: o.is_transparent(),
-                completeness_5mm: share(0.005),
-                completeness_2mm: share(0.002),
-            };
-            println!(
-                "  {:<18} completeness@5mm {:>5.1} %  @2mm {:>5.1} %",
-                r.name,
-                100.0 * r.completeness_5mm,
-                100.0 * r.completeness_2mm
-            );
-            out.push(r);
-        }
-        Some(out)
-    };
+    let objects = if args.no_eval { None } else { Some(object_completeness(&resolved, &all_points)?) };
     let rgb_view_seconds = if args.time_rgb {
         let opts = renderer::RenderOptions::from_settings(&resolved.render, resolved.seed);
         let cam = &cameras[0];
@@ -301,4 +254,59 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     scenes::mesh::write_atomic(&dir.join("sensor.json"), json.as_bytes())?;
     println!("wrote {}", dir.display());
     Ok(())
+}
+
+/// The sensor's config from the arguments (model, baseline, exposure), validated.
+fn sensor_config(args: &Args, seed: u64) -> anyhow::Result<SensorConfig> {
+    let mut cfg = SensorConfig {
+        model: match args.model {
+            ModelArg::StructuredLight => SensorModel::StructuredLight,
+            ModelArg::Tof => SensorModel::TimeOfFlight,
+        },
+        seed,
+        ..SensorConfig::default()
+    };
+    if let Some(b) = args.baseline {
+        cfg.baseline_m = b;
+    }
+    if let Some(e) = args.exposure_ms {
+        cfg.exposure_ms = e;
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Per object, the share of a dense sample of its true surface within 5 and 2 mm of the
+/// sensor's points (world frame, m).
+fn object_completeness(resolved: &ResolvedScene, all_points: &[Vec3]) -> anyhow::Result<Vec<ObjectReport>> {
+    let index = if all_points.is_empty() { None } else { Some(NeighbourIndex::build(all_points)?) };
+    let mut out = Vec::new();
+    for o in &resolved.objects {
+        let mesh = o.world_mesh();
+        let n = (mesh.area() * SURFACE_DENSITY).ceil() as usize;
+        let truth: Vec<Vec3> =
+            mesh.sample_surface(n, scenes::rng::hash(resolved.seed, &[o.id as u64])).into_iter().map(|s| s.0).collect();
+        let share = |t: f32| match &index {
+            Some(ix) if !truth.is_empty() => {
+                truth.iter().filter(|p| ix.knn(**p, 1).first().is_some_and(|nb| nb.distance <= t)).count() as f64
+                    / truth.len() as f64
+            }
+            _ => 0.0,
+        };
+        let r = ObjectReport {
+            name: o.name.clone(),
+            kind: o.shape.kind().to_string(),
+            glass: o.is_transparent(),
+            completeness_5mm: share(0.005),
+            completeness_2mm: share(0.002),
+        };
+        println!(
+            "  {:<18} completeness@5mm {:>5.1} %  @2mm {:>5.1} %",
+            r.name,
+            100.0 * r.completeness_5mm,
+            100.0 * r.completeness_2mm
+        );
+        out.push(r);
+    }
+    Ok(out)
 }

@@ -72,6 +72,19 @@ fn method_blurb(name: &str) -> &'static str {
 
 fn blocks(r: &Results) -> Vec<Block> {
     let mut b = Vec::new();
+    header(r, &mut b);
+    table_one(r, &mut b);
+    table_two(r, &mut b);
+    reconstruction(r, &mut b);
+    segmentation(r, &mut b);
+    nerf_views(r, &mut b);
+    stages_and_failures(r, &mut b);
+    scenes(r, &mut b);
+    b
+}
+
+/// The title, the run's provenance and the methods.
+fn header(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(1, format!("glassgrasp benchmark: {}", r.config.name)));
     b.push(Block::Para(format!(
         "glassgrasp {} (revision `{}`, source `{}`) · schema {} · config hash `{}` · shards {} · {} scene(s), {} failed · {} method run(s) failed · {} threads · {}",
@@ -94,7 +107,10 @@ fn blocks(r: &Results) -> Vec<Block> {
     methods += &r.summary.methods().iter().map(|m| format!("**{m}**: {}", method_blurb(m))).collect::<Vec<_>>().join("; ");
     methods += ". Ground truth joins the predictions only in the scoring.";
     b.push(Block::Para(methods));
+}
 
+/// Table I: predicted grasp quality per method and kind, with the paper's.
+fn table_one(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Table I: predicted grasp quality".into()));
     b.push(Block::Para("Mean over objects of the best, top-5 mean and top-10 mean predicted score (1.1 − μ_min of the force-closure test); an object without grasps scores 0. AP: GraspNet-style average precision of the grasps against the true meshes. Paper (real mugs, incomplete → completed): max 0.7259 → 0.9327, top-5 mean 0.4799 → 0.8132, top-10 mean 0.4273 → 0.7485.".into()));
     let mut rows = Vec::new();
@@ -117,7 +133,10 @@ fn blocks(r: &Results) -> Vec<Block> {
         head: ["method", "kind", "objects", "max", "top-5 mean", "top-10 mean", "AP"].map(String::from).to_vec(),
         rows,
     });
+}
 
+/// Table II: grasp execution in the twin per method and kind, with the paper's.
+fn table_two(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Table II: grasp execution in the twin".into()));
     b.push(Block::Para("Attempts are objects × top-k; attempts without a predicted grasp count as `no grasp`; `transit collision` counts the attempts for which the twin's planner found no collision-free way from home to the pre-grasp (or the robot hit something on the way), `collision` those that hit something on the approach; `unstable` counts the attempts (within the outcome columns) in which some object moved faster than 2 m/s, a failure of the simulation whose outcome is not to be trusted. Paper (real robot): cylindrical cup 90.77 %, prismatic cup 87.72 %, mug incomplete 27.27 %, mug completed 83.78 %.".into()));
     let mut rows = Vec::new();
@@ -165,7 +184,10 @@ fn blocks(r: &Results) -> Vec<Block> {
         rows,
     });
     b.push(Block::Images(vec![("Twin success per object kind and method".into(), PathBuf::from("figures/success.svg"))]));
+}
 
+/// Reconstruction figures per method and kind, and the NeRF σ sweep.
+fn reconstruction(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Reconstruction".into()));
     b.push(Block::Para(format!(
         "Per object, the points of the cloud the grasp stage saw whose nearest true surface is that object's (within {:.0} mm, above the {:.0} mm desk band), against a dense sample of its true surface without the desk-contact faces; means over objects.",
@@ -205,7 +227,10 @@ fn blocks(r: &Results) -> Vec<Block> {
             rows: sweep_rows(r),
         });
     }
+}
 
+/// Segmentation and pose errors per method and kind.
+fn segmentation(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Segmentation and pose".into()));
     let mut rows = Vec::new();
     for m in r.summary.methods() {
@@ -227,7 +252,10 @@ fn blocks(r: &Results) -> Vec<Block> {
             .to_vec(),
         rows,
     });
+}
 
+/// The NeRF's held-out view figures per scene (where a NeRF ran).
+fn nerf_views(r: &Results, b: &mut Vec<Block>) {
     if r.scenes.iter().any(|s| s.nerf_views.is_some()) {
         b.push(Block::Heading(2, "NeRF held-out views".into()));
         let rows = r
@@ -269,7 +297,10 @@ fn blocks(r: &Results) -> Vec<Block> {
             rows,
         });
     }
+}
 
+/// Time per stage and the recorded failures.
+fn stages_and_failures(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Time per stage".into()));
     let rows = r.summary.stage_s.iter().map(|(k, v)| vec![k.clone(), format!("{v:.1}")]).collect();
     b.push(Block::Table { head: vec!["stage".into(), "wall time, all scenes (s)".into()], rows });
@@ -281,7 +312,10 @@ fn blocks(r: &Results) -> Vec<Block> {
             b.push(Block::Para(format!("`{}`", f.replace('`', "'"))));
         }
     }
+}
 
+/// Per scene: its objects and figures.
+fn scenes(r: &Results, b: &mut Vec<Block>) {
     b.push(Block::Heading(2, "Scenes".into()));
     for s in &r.scenes {
         b.push(Block::Heading(3, s.key.clone()));
@@ -309,7 +343,6 @@ fn blocks(r: &Results) -> Vec<Block> {
         b.push(Block::Images(clouds));
         b.push(Block::Images(grasps));
     }
-    b
 }
 
 fn markdown(blocks: &[Block], dir: &Path) -> String {

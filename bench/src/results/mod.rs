@@ -9,6 +9,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
+mod compare;
+mod summary;
+pub use compare::{Change, FIGURES, Figure, compare, tolerances};
+pub use summary::{PAPER_TABLE1, PAPER_TABLE2, summarise_scenes};
+
 /// Version of the schema below; bumped on any change a reader must know about.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -331,96 +336,6 @@ impl Summary {
     }
 }
 
-/// The paper's own numbers, printed beside ours: (what, paper value).
-pub const PAPER_TABLE1: [(&str, f64, f64); 3] =
-    [("max", 0.7259, 0.9327), ("top-5 mean", 0.4799, 0.8132), ("top-10 mean", 0.4273, 0.7485)];
-/// The paper's Table II success rates, per kind as our kinds name them.
-pub const PAPER_TABLE2: [(&str, &str, f64); 4] = [
-    ("cylindrical_cup", "nerf", 0.9077),
-    ("prismatic_cup", "nerf", 0.8772),
-    ("mug", "nerf", 0.2727),
-    ("mug", "nerf+prior", 0.8378),
-];
-
-fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
-}
-
-fn summarise(method: &str, kind: &str, objects: &[&ObjectResult]) -> KindSummary {
-    let recon: Vec<&ReconstructionMetrics> = objects.iter().filter_map(|o| o.reconstruction.as_ref()).collect();
-    let per_threshold = |f: &dyn Fn(&ReconstructionMetrics) -> &Vec<f64>| -> Vec<f64> {
-        let n = recon.first().map_or(0, |r| f(r).len());
-        (0..n).map(|i| mean(recon.iter().map(|r| f(r)[i])).unwrap_or(0.0)).collect()
-    };
-    let mut execution = Execution::default();
-    for o in objects {
-        execution.add(&o.execution);
-    }
-    let grasps: Vec<&GraspFigures> = objects.iter().filter_map(|o| o.grasps.as_ref()).collect();
-    KindSummary {
-        method: method.to_string(),
-        kind: kind.into(),
-        objects: objects.len(),
-        chamfer_mm: mean(recon.iter().filter_map(|r| r.chamfer_mm)),
-        accuracy: per_threshold(&|r| &r.accuracy),
-        completeness: per_threshold(&|r| &r.completeness),
-        fscore: per_threshold(&|r| &r.fscore),
-        segmented: if objects.is_empty() {
-            0.0
-        } else {
-            objects.iter().filter(|o| o.segment.is_some()).count() as f64 / objects.len() as f64
-        },
-        iou: mean(objects.iter().filter_map(|o| o.segment.as_ref().map(|s| s.iou))),
-        centre_error_mm: mean(objects.iter().filter_map(|o| o.pose.as_ref().map(|p| p.centre_error_mm))),
-        height_error_mm: mean(objects.iter().filter_map(|o| o.pose.as_ref().map(|p| p.height_error_mm.abs()))),
-        yaw_error_deg: mean(objects.iter().filter_map(|o| o.pose.as_ref().and_then(|p| p.yaw_error_deg))),
-        // Objects without grasps score 0 in Table I: the method found nothing to grasp there.
-        score_max: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.max).unwrap_or(0.0))),
-        score_top5_mean: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.top5_mean).unwrap_or(0.0))),
-        score_top10_mean: mean(objects.iter().map(|o| o.grasps.as_ref().and_then(|g| g.table.top10_mean).unwrap_or(0.0))),
-        ap: mean(grasps.iter().map(|g| g.ap)),
-        success_rate: execution.success_rate(),
-        execution,
-    }
-}
-
-/// Recomputes the aggregate tables from the scenes.
-pub fn summarise_scenes(methods: &[String], scenes: &[SceneResult]) -> Summary {
-    let mut rows = Vec::new();
-    for method in methods {
-        let results: Vec<&MethodResult> =
-            scenes.iter().flat_map(|s| s.methods.iter().filter(move |m| &m.method == method)).collect();
-        let objects: Vec<&ObjectResult> = results.iter().flat_map(|m| m.objects.iter()).collect();
-        let mut kinds: Vec<&str> = objects.iter().map(|o| o.kind.as_str()).collect();
-        kinds.sort();
-        kinds.dedup();
-        for kind in kinds {
-            let of_kind: Vec<&ObjectResult> = objects.iter().copied().filter(|o| o.kind == kind).collect();
-            rows.push(summarise(method, kind, &of_kind));
-        }
-        rows.push(summarise(method, "all", &objects));
-    }
-    let mut stage_s = BTreeMap::new();
-    for s in scenes {
-        for (k, v) in &s.stage_s {
-            *stage_s.entry(k.clone()).or_insert(0.0) += v;
-        }
-        for m in &s.methods {
-            for (k, v) in &m.stage_s {
-                *stage_s.entry(format!("{}/{k}", m.method)).or_insert(0.0) += v;
-            }
-        }
-    }
-    Summary {
-        scenes: scenes.len(),
-        failed_scenes: scenes.iter().filter(|s| s.error.is_some()).count(),
-        failed_methods: scenes.iter().flat_map(|s| &s.methods).filter(|m| m.error.is_some()).count(),
-        rows,
-        stage_s,
-    }
-}
-
 /// The `units` block of every results file.
 pub fn units() -> BTreeMap<String, String> {
     [
@@ -543,115 +458,9 @@ pub fn scene_key(preset: &str, seed: u64) -> String {
     format!("{stem}-{seed}")
 }
 
-/// One line of `bench compare`: a figure of a (method, kind) row in both files.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Change {
-    /// `method/kind`.
-    pub row: String,
-    /// Figure name.
-    pub figure: &'static str,
-    /// Value in the first file.
-    pub before: Option<f64>,
-    /// Value in the second file.
-    pub after: Option<f64>,
-    /// Whether the change is worse by more than the tolerance.
-    pub regression: bool,
-}
-
-/// A figure of the summary rows that `bench compare` checks.
-pub struct Figure {
-    /// Name, as `bench compare` prints it and `--tolerance <name>=<value>` names it.
-    pub name: &'static str,
-    /// Unit of the figure and of its tolerance.
-    pub unit: &'static str,
-    /// Whether a higher value is better.
-    pub higher_is_better: bool,
-    /// Default tolerance: a change for the worse within it is no regression, in `unit`.
-    pub tolerance: f64,
-    /// The figure of a row.
-    pub get: fn(&KindSummary) -> Option<f64>,
-}
-
-/// The figures `bench compare` checks, each with its unit and default tolerance.
-pub const FIGURES: [Figure; 8] = [
-    Figure { name: "success_rate", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.success_rate },
-    Figure { name: "fscore@5mm", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.fscore.get(1).copied() },
-    Figure {
-        name: "completeness@5mm",
-        unit: "share",
-        higher_is_better: true,
-        tolerance: 0.05,
-        get: |r| r.completeness.get(1).copied(),
-    },
-    Figure { name: "chamfer_mm", unit: "mm", higher_is_better: false, tolerance: 0.5, get: |r| r.chamfer_mm },
-    Figure { name: "iou", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.iou },
-    Figure { name: "centre_error_mm", unit: "mm", higher_is_better: false, tolerance: 1.0, get: |r| r.centre_error_mm },
-    Figure { name: "score_max", unit: "score (1.1 − μ)", higher_is_better: true, tolerance: 0.05, get: |r| r.score_max },
-    Figure { name: "ap", unit: "share", higher_is_better: true, tolerance: 0.05, get: |r| r.ap },
-];
-
-/// The tolerance of every figure: the defaults of [`FIGURES`] with `overrides`
-/// (`<figure>=<value>`, in the figure's unit) applied. Unknown figures and negative or
-/// non-finite values are errors.
-pub fn tolerances(overrides: &[String]) -> anyhow::Result<BTreeMap<&'static str, f64>> {
-    let mut t: BTreeMap<&'static str, f64> = FIGURES.iter().map(|f| (f.name, f.tolerance)).collect();
-    let names = || FIGURES.iter().map(|f| f.name).collect::<Vec<_>>().join(", ");
-    for o in overrides {
-        let Some((name, value)) = o.split_once('=') else {
-            bail!("--tolerance {o:?}: expected <figure>=<value>, e.g. success_rate=0.03 (figures: {})", names())
-        };
-        let Some(f) = FIGURES.iter().find(|f| f.name == name.trim()) else {
-            bail!("--tolerance {o:?}: no figure {:?} (figures: {})", name.trim(), names())
-        };
-        let v: f64 = value.trim().parse().with_context(|| format!("--tolerance {o:?}: {:?} is not a number", value.trim()))?;
-        if !v.is_finite() || v < 0.0 {
-            bail!("--tolerance {o:?}: the tolerance must be a finite value ≥ 0 ({})", f.unit);
-        }
-        t.insert(f.name, v);
-    }
-    Ok(t)
-}
-
-/// Compares the tables of two results. A figure regresses when it gets worse by more than its
-/// tolerance (`tolerances`, in the figure's unit; see [`FIGURES`]), or disappears.
-pub fn compare(a: &Results, b: &Results, tolerances: &BTreeMap<&'static str, f64>) -> Vec<Change> {
-    let mut out = Vec::new();
-    let find =
-        |r: &Results, method: &str, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
-    // Rows in the order the results list them (methods in config order).
-    let mut keys: Vec<(String, String)> = Vec::new();
-    for r in a.summary.rows.iter().chain(&b.summary.rows) {
-        if !keys.iter().any(|(m, k)| *m == r.method && *k == r.kind) {
-            keys.push((r.method.clone(), r.kind.clone()));
-        }
-    }
-    for (method, kind) in keys {
-        let (ra, rb) = (find(a, &method, &kind), find(b, &method, &kind));
-        for f in &FIGURES {
-            let tolerance = tolerances.get(f.name).copied().unwrap_or(f.tolerance);
-            let before = ra.as_ref().and_then(f.get);
-            let after = rb.as_ref().and_then(f.get);
-            let regression = match (before, after) {
-                (Some(x), Some(y)) => {
-                    if f.higher_is_better {
-                        y < x - tolerance
-                    } else {
-                        y > x + tolerance
-                    }
-                }
-                (Some(_), None) => true,
-                _ => false,
-            };
-            if before != after {
-                out.push(Change { row: format!("{method}/{kind}"), figure: f.name, before, after, regression });
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
+    use super::summary::summarise;
     use super::*;
 
     fn object(kind: &str, success: usize, attempts: usize, score: Option<f64>) -> ObjectResult {

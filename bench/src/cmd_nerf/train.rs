@@ -1,35 +1,15 @@
-//! `glassgrasp nerf`: train the NeRF (on the CPU, or on a GPU through the wgpu backend) on a
-//! `transforms.json`, evaluate held-out views, and extract the density point cloud.
+//! `glassgrasp nerf train`: the training run (steps or a time budget, held-out evaluations,
+//! checkpoints) and its report, `train.json`, with the held-out scoring `nerf eval` shares.
+use super::{open_backend, open_field};
 use crate::progress::Progress;
 use anyhow::{Context, bail};
-use pipeline::nerf::{
-    self, Backend, Dataset, DensityCloudConfig, LoadOptions, NerfConfig, RadianceField, Trainer, TrainingBackend, ViewMetrics,
-    checkpoint,
-};
+use pipeline::nerf::{self, Backend, Dataset, LoadOptions, NerfConfig, RadianceField, Trainer, ViewMetrics, checkpoint};
 use pipeline::stage_file::StageFile;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
-
-/// Arguments of `glassgrasp nerf`.
-#[derive(clap::Args)]
-pub struct Args {
-    #[command(subcommand)]
-    command: Sub,
-}
-
-#[derive(clap::Subcommand)]
-enum Sub {
-    /// Train on a transforms.json; writes <out>/model.ggnerf, <out>/train.json and held-out renders.
-    Train(TrainArgs),
-    /// Render and score the held-out views of a data set with a trained model.
-    Eval(EvalArgs),
-    /// The point cloud of a trained model (σ on a grid, or per-ray first crossings) as a binary PLY with colours.
-    Cloud(CloudArgs),
-}
 
 #[derive(clap::Args)]
-struct TrainArgs {
+pub struct TrainArgs {
     /// The transforms.json (instant-ngp / nerfstudio layout).
     #[arg(long)]
     data: PathBuf,
@@ -77,96 +57,6 @@ struct TrainArgs {
     /// samples, grid occupancy; 0: none), for studying convergence.
     #[arg(long, default_value_t = 0)]
     log_every: u64,
-}
-
-#[derive(clap::Args)]
-struct EvalArgs {
-    /// Checkpoint written by `nerf train`.
-    #[arg(long)]
-    model: PathBuf,
-    /// The transforms.json.
-    #[arg(long)]
-    data: PathBuf,
-    /// Output folder for renders and eval.json.
-    #[arg(long)]
-    out: PathBuf,
-    /// Hold out every k-th view, as in training.
-    #[arg(long, default_value_t = 8)]
-    holdout_every: usize,
-    /// Mask ids of glass objects.
-    #[arg(long, value_delimiter = ',')]
-    glass_ids: Vec<u16>,
-    /// Clean references of the held-out views, as for `nerf train` (scores written to
-    /// `<out>/reference.json`).
-    #[arg(long)]
-    reference: Option<PathBuf>,
-    /// Where the views are rendered: `auto`, `cpu` or `wgpu` (as for `nerf train`).
-    #[arg(long, default_value = "auto")]
-    backend: Backend,
-}
-
-#[derive(clap::Args)]
-struct CloudArgs {
-    /// Checkpoint written by `nerf train`.
-    #[arg(long)]
-    model: PathBuf,
-    /// Where the model is queried: `auto`, `cpu` or `wgpu` (as for `nerf train`).
-    #[arg(long, default_value = "auto")]
-    backend: Backend,
-    /// Density threshold σ, 1/m; several, comma-separated (`3,10,30`), make one cloud each from
-    /// one query of the grid.
-    #[arg(long, value_delimiter = ',', required = true)]
-    sigma: Vec<f32>,
-    /// Output PLY (binary little-endian, with colours); with several σ it must contain
-    /// `{sigma}`, replaced by each threshold (`clouds/sigma_{sigma}.ply`).
-    #[arg(long)]
-    out: String,
-    /// Grid cells along the longest axis of the bound.
-    #[arg(long, default_value_t = 256)]
-    resolution: usize,
-    /// `grid`: keep only points in front of some training camera's first high-weight sample.
-    #[arg(long)]
-    visible: bool,
-    /// Weight of a "high-weight" sample for --visible.
-    #[arg(long, default_value_t = 0.5)]
-    first_hit_weight: f32,
-    /// How the cloud is taken: `grid` (σ above the threshold on a regular grid) or `rays`
-    /// (Dex-NeRF: each training ray's first sample above σ, kept where other views agree).
-    #[arg(long, value_enum, default_value_t = Extraction::Grid)]
-    extraction: Extraction,
-    /// `rays`: the training views are cast at 1/this of their resolution.
-    #[arg(long, default_value_t = 2)]
-    ray_downscale: u32,
-    /// `rays`: views (its own included) that must see a surface at a point.
-    #[arg(long, default_value_t = 2)]
-    min_views: usize,
-    /// `rays`: depth agreement of the multi-view test, m.
-    #[arg(long, default_value_t = 0.005)]
-    tolerance: f32,
-    /// `rays`: drop a point when more than this share of the views that judge it see through it (1: off).
-    #[arg(long, default_value_t = 1.0)]
-    max_see_through: f32,
-    /// `rays`: keep a point only when at least this share of the training views frame it (0: off).
-    #[arg(long, default_value_t = nerf::RayCloudConfig::default().min_view_share)]
-    min_view_share: f32,
-}
-
-/// How `nerf cloud` takes its points.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Extraction {
-    /// σ above the threshold on a regular grid over the scene bound.
-    Grid,
-    /// Each training ray's first sample with σ above the threshold, fused over the views.
-    Rays,
-}
-
-/// Runs the subcommand.
-pub fn run(args: Args) -> anyhow::Result<()> {
-    match args.command {
-        Sub::Train(a) => train(a),
-        Sub::Eval(a) => eval(a),
-        Sub::Cloud(a) => cloud(a),
-    }
 }
 
 /// `train.json`: what `glassgrasp nerf train` writes beside its checkpoint.
@@ -236,7 +126,7 @@ pub struct ReferenceScore {
     pub noise_psnr: f32,
 }
 
-fn score(
+pub(super) fn score(
     field: &dyn RadianceField,
     grid: &nerf::OccupancyGrid,
     data: &Dataset,
@@ -279,7 +169,7 @@ fn score(
 
 /// The clean references of `--reference` (a `transforms.json`), read before any work; an error
 /// when none of them is one of the `held_out` views of `data`.
-fn load_reference(path: Option<&Path>, data: &Dataset, held_out: &[usize]) -> anyhow::Result<Option<Dataset>> {
+pub(super) fn load_reference(path: Option<&Path>, data: &Dataset, held_out: &[usize]) -> anyhow::Result<Option<Dataset>> {
     let Some(p) = path else { return Ok(None) };
     let clean = Dataset::load(p, LoadOptions::default())?;
     if !held_out.iter().any(|&v| clean.views.iter().any(|c| c.camera.name == data.views[v].camera.name)) {
@@ -290,7 +180,7 @@ fn load_reference(path: Option<&Path>, data: &Dataset, held_out: &[usize]) -> an
 
 /// [`score`] on the held-out views with renders into `out`, and against the clean references
 /// (from [`load_reference`]) when given.
-fn score_held_out(
+pub(super) fn score_held_out(
     field: &dyn RadianceField,
     grid: &nerf::OccupancyGrid,
     data: &Dataset,
@@ -312,12 +202,12 @@ fn score_held_out(
     Ok((metrics, scores))
 }
 
-fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
+pub(super) fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
     let (s, n) = v.fold((0.0f64, 0usize), |(s, n), x| (s + x as f64, n + 1));
     (n > 0).then(|| (s / n as f64) as f32)
 }
 
-fn train(a: TrainArgs) -> anyhow::Result<()> {
+pub(super) fn train(a: TrainArgs) -> anyhow::Result<()> {
     // Every argument and output is checked before the data is read and training starts.
     if a.budget_s.is_some_and(|b| !(b > 0.0)) {
         bail!("invalid value for `--budget-s`: {} (must be a positive number of seconds)", a.budget_s.unwrap_or_default());
@@ -495,143 +385,4 @@ impl nerf::RunObserver for TrainProgress<'_> {
             p.train_seconds, p.step, p.psnr, p.ssim
         ));
     }
-}
-
-/// The GPU device the backend `choice` names: None for `cpu`, and for `auto` where there is no
-/// real GPU (said once on stdout); an error for `wgpu` without an adapter, or a build without the
-/// `wgpu` feature.
-#[cfg(feature = "wgpu")]
-fn gpu_device(choice: Backend) -> anyhow::Result<Option<gpu::GpuContext>> {
-    let adapter = match choice {
-        Backend::Cpu => return Ok(None),
-        Backend::Wgpu => gpu::AdapterChoice::Any,
-        Backend::Auto => gpu::AdapterChoice::HardwareOnly,
-    };
-    match gpu::GpuContext::new(adapter) {
-        Ok(ctx) => Ok(Some(ctx)),
-        Err(e) if choice == Backend::Auto => {
-            println!("no GPU for the NeRF ({e}); using the CPU");
-            Ok(None)
-        }
-        Err(e) => Err(anyhow::Error::new(e).context("`--backend wgpu`")),
-    }
-}
-
-/// The trainer on the backend `choice` names (see [`Backend`]).
-fn open_backend(choice: Backend, trainer: Trainer, data: &Dataset) -> anyhow::Result<Box<dyn TrainingBackend>> {
-    #[cfg(feature = "wgpu")]
-    if let Some(ctx) = gpu_device(choice)? {
-        return Ok(Box::new(gpu::GpuTrainer::on(ctx, trainer, data).context("the wgpu NeRF backend")?));
-    }
-    #[cfg(not(feature = "wgpu"))]
-    {
-        let _ = data;
-        if choice == Backend::Wgpu {
-            bail!(
-                "`--backend wgpu`: this glassgrasp was built without the `wgpu` feature (cargo build -p bench --features wgpu)"
-            );
-        }
-    }
-    Ok(Box::new(trainer))
-}
-
-/// The radiance field renders and clouds are computed with: the CPU model, or its parameters on
-/// a GPU (see [`open_field`]).
-enum Field<'a> {
-    Cpu(&'a nerf::NerfModel),
-    #[cfg(feature = "wgpu")]
-    Gpu(Box<gpu::GpuField>),
-}
-
-impl Field<'_> {
-    fn get(&self) -> &dyn RadianceField {
-        match self {
-            Field::Cpu(m) => *m,
-            #[cfg(feature = "wgpu")]
-            Field::Gpu(g) => g.as_ref(),
-        }
-    }
-}
-
-/// `model` as the field the backend `choice` names (`auto`: a GPU if there is one).
-fn open_field(choice: Backend, model: &nerf::NerfModel) -> anyhow::Result<Field<'_>> {
-    #[cfg(feature = "wgpu")]
-    if let Some(ctx) = gpu_device(choice)? {
-        return Ok(Field::Gpu(Box::new(gpu::GpuField::on(ctx, model).context("the wgpu radiance field")?)));
-    }
-    #[cfg(not(feature = "wgpu"))]
-    if choice == Backend::Wgpu {
-        bail!("`--backend wgpu`: this glassgrasp was built without the `wgpu` feature");
-    }
-    Ok(Field::Cpu(model))
-}
-
-fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    if a.holdout_every == 0 {
-        bail!(
-            "invalid value for `--holdout-every`: 0 holds out no view, so there is nothing to evaluate (give the k of training, default 8)"
-        );
-    }
-    pipeline::cloud::ply::check_output_folder(&a.out)?;
-    let trainer = checkpoint::load(&a.model)?;
-    let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
-    let (_, held_out) = data.split(a.holdout_every);
-    let clean = load_reference(a.reference.as_deref(), &data, &held_out)?;
-    let field = open_field(a.backend, &trainer.model)?;
-    let (metrics, reference) =
-        score_held_out(field.get(), &trainer.grid, &data, &held_out, &a.glass_ids, &a.out, clean.as_ref())?;
-    for m in &metrics {
-        println!("{:<14} PSNR {:6.2} dB  SSIM {:.3}", m.view, m.psnr, m.ssim);
-    }
-    let write = |name: &str, text: String| pipeline::cloud::ply::write_atomic(&a.out.join(name), text.as_bytes());
-    write("eval.json", serde_json::to_string_pretty(&metrics)?)?;
-    if !reference.is_empty() {
-        write("reference.json", serde_json::to_string_pretty(&reference)?)?;
-    }
-    Ok(())
-}
-
-fn cloud(a: CloudArgs) -> anyhow::Result<()> {
-    if a.sigma.len() > 1 && !a.out.contains("{sigma}") {
-        anyhow::bail!("--out `{}`: with {} thresholds it must contain `{{sigma}}`", a.out, a.sigma.len());
-    }
-    for sigma in &a.sigma {
-        pipeline::cloud::ply::check_output_file(Path::new(&a.out.replace("{sigma}", &sigma.to_string())))?;
-    }
-    let trainer = checkpoint::load(&a.model)?;
-    let field = open_field(a.backend, &trainer.model)?;
-    if a.extraction == Extraction::Rays {
-        let t = Instant::now();
-        for sigma in &a.sigma {
-            let cfg = nerf::RayCloudConfig {
-                sigma: *sigma,
-                downscale: a.ray_downscale,
-                min_views: a.min_views,
-                tolerance: a.tolerance,
-                max_see_through: a.max_see_through,
-                min_view_share: a.min_view_share,
-            };
-            let cloud = nerf::ray_cloud(field.get(), &trainer.grid, &trainer.cameras, &cfg)?;
-            let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
-            pipeline::cloud::write_ply(&out, &cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
-            println!("{} points where a training ray first crosses σ = {sigma} /m; wrote {}", cloud.len(), out.display());
-        }
-        println!("{} cloud(s) in {:.1} s", a.sigma.len(), t.elapsed().as_secs_f64());
-        return Ok(());
-    }
-    let cfg = DensityCloudConfig {
-        resolution: a.resolution,
-        visible_only: a.visible,
-        first_hit_weight: a.first_hit_weight,
-        ..Default::default()
-    };
-    let t = Instant::now();
-    let clouds = nerf::density_clouds(field.get(), &trainer.grid, &trainer.cameras, &cfg, &a.sigma)?;
-    for (sigma, cloud) in a.sigma.iter().zip(&clouds) {
-        let out = PathBuf::from(a.out.replace("{sigma}", &sigma.to_string()));
-        pipeline::cloud::write_ply(&out, cloud, pipeline::cloud::PlyEncoding::BinaryLittleEndian)?;
-        println!("{} points with σ > {sigma} /m; wrote {}", cloud.len(), out.display());
-    }
-    println!("{} cloud(s) in {:.1} s", clouds.len(), t.elapsed().as_secs_f64());
-    Ok(())
 }
