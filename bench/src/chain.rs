@@ -218,21 +218,28 @@ fn complete(
 }
 
 /// The twin stage: the executable top-k of the grasp stage's grasps (`[grasp] top_k`,
-/// `[twin] approach_max_z`, the arm's reach) run in the twin (`[twin] mode`); returns its name.
-/// Without an executable grasp it writes no outcomes.
+/// `[twin] approach_max_z`, the arm's reach) run in the twin (`[twin] mode` and `[twin.trial]`,
+/// written beside the outcomes as `trial_config.json`); returns its name. Without an executable
+/// grasp it writes no outcomes.
 fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &Path, grasp_key: &str) -> anyhow::Result<String> {
     let name = layout::method_stage(method, "twin");
     let (top_k, mode, max_z) = (job.config.grasp.top_k, job.config.twin.mode, job.config.twin.approach_max_z);
+    let trial = job.config.twin.trial;
+    let trial_json = serde_json::to_string_pretty(&trial)?;
     let sj = path_arg(&inputs.scene_json)?;
-    job.stage(&name, &["bench::cmd_twin", "bench::join"], &format!("{grasp_key}|{top_k}|{}|{max_z}", mode.name()), |dir| {
+    let inputs_key = format!("{grasp_key}|{top_k}|{}|{max_z}|{trial_json}", mode.name());
+    job.stage(&name, &["bench::cmd_twin", "bench::join"], &inputs_key, |dir| {
         let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
-        let arm = (mode == twin::Mode::Arm).then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()));
+        let arm =
+            (mode == twin::Mode::Arm).then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()).with_trial_config(trial));
         let chosen = executable_top_k(all, top_k, max_z, arm.as_ref());
         if chosen.is_empty() {
             return Ok(());
         }
         let npy = dir.join("grasps.npy");
         twin::grasp::write_grasps_npy(&npy, &chosen)?;
+        let trial_path = dir.join("trial_config.json");
+        scenes::mesh::write_atomic(&trial_path, trial_json.as_bytes())?;
         let out = path_arg(&dir.join("outcomes.json"))?;
         crate::run_cli(&args(&[
             "twin",
@@ -243,6 +250,8 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
             &path_arg(&npy)?,
             "--mode",
             mode.name(),
+            "--trial-config",
+            &path_arg(&trial_path)?,
             "--out",
             &out,
         ]))

@@ -178,10 +178,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let json = serde_json::to_string_pretty(&summary)?;
     scenes::mesh::write_atomic(&args.out.join("colmap.json"), json.as_bytes())?;
+    print_summary(&summary);
+    println!("wrote {} (logs in {})", args.out.join("points.ply").display(), args.out.join("logs").display());
+    Ok(())
+}
 
+/// Prints a run's counts, timing and evaluation.
+fn print_summary(summary: &Summary) {
     println!(
         "COLMAP {}: {} images, {} keypoints, {} verified pairs; {} sparse points (mean track {:.2}, error {:.2} px){} in {:.1} s",
-        result.info.version,
+        summary.colmap_version,
         summary.images,
         summary.keypoints,
         summary.verified_pairs,
@@ -211,8 +217,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
         }
     }
-    println!("wrote {} (logs in {})", args.out.join("points.ply").display(), args.out.join("logs").display());
-    Ok(())
 }
 
 /// Compares the points (world, m) with the scene's true surfaces (see the module docs).

@@ -18,7 +18,7 @@ use pipeline::pose::ClassKind;
 use pipeline::segmentation::{PoseEstimate, SegmentationFile};
 use pipeline::stage_file::StageFile;
 use scenes::Pose;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `glassgrasp complete`.
@@ -52,23 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let seg = SegmentationFile::read_from(&args.segments)?;
     let seg_path = SegmentationFile::path_in(&args.segments);
-    let scene = match &args.cloud {
-        Some(p) => {
-            let scene = read_ply(p)?;
-            if scene.len() != seg.input_points {
-                bail!(
-                    "{}: {} points, but {} segmented a cloud of {} ({}): give --cloud the cloud that was segmented",
-                    p.display(),
-                    scene.len(),
-                    seg_path.display(),
-                    seg.input_points,
-                    seg.input
-                );
-            }
-            Some(scene)
-        }
-        None => None,
-    };
+    let scene = args.cloud.as_deref().map(|p| segmented_cloud(p, &seg, &seg_path)).transpose()?;
     pipeline::cloud::ply::check_output_folder(&args.out)?;
     let prior = Prior::load(&args.prior)?;
     let cfg = CompletionConfig { iterations: args.iterations, ..Default::default() };
@@ -105,25 +89,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         write_ply(&args.out.join(&name), &done.cloud, PlyEncoding::BinaryLittleEndian)?;
         eprintln!("segment {id} ({}): {} → {} points in {seconds:.2} s", pose.class.name(), cloud.len(), done.cloud.len());
         if let Some(out) = &mut scene_out {
-            if let Some(&bad) = entry.indices.iter().find(|&&i| i >= removed.len() || removed[i]) {
-                bail!("{where_}: point index {bad} is outside the segmented cloud or in another segment");
-            }
-            // The kept points stay in order and completions are appended, so an input index i
-            // sits at i minus the removed indices below it.
-            let mut below = 0usize;
-            let shift: Vec<usize> = removed
-                .iter()
-                .map(|&r| {
-                    let s = below;
-                    below += usize::from(r);
-                    s
-                })
-                .collect();
-            let indices: Vec<usize> = entry.indices.iter().map(|&i| i - shift[i]).collect();
-            *out = substitute(out, &indices, &done.cloud)?;
-            for &i in &entry.indices {
-                removed[i] = true;
-            }
+            substitute_segment(out, &mut removed, &entry.indices, &done.cloud).with_context(|| where_.clone())?;
         }
         report.push(CompletionEntry::Completed(CompletedObject {
             segment: id,
@@ -150,5 +116,51 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         objects: report,
     };
     file.write_to(&args.out)?;
+    Ok(())
+}
+
+/// The cloud `--cloud` names, checked to be the one `seg` (read from `seg_path`) segmented.
+fn segmented_cloud(path: &Path, seg: &SegmentationFile, seg_path: &Path) -> anyhow::Result<PointCloud> {
+    let scene = read_ply(path)?;
+    if scene.len() != seg.input_points {
+        bail!(
+            "{}: {} points, but {} segmented a cloud of {} ({}): give --cloud the cloud that was segmented",
+            path.display(),
+            scene.len(),
+            seg_path.display(),
+            seg.input_points,
+            seg.input
+        );
+    }
+    Ok(scene)
+}
+
+/// Replaces a segment's points (`indices` into the segmented cloud) in `out` by its completed
+/// cloud; `removed` marks the input points earlier completions replaced (and is updated).
+fn substitute_segment(
+    out: &mut PointCloud,
+    removed: &mut [bool],
+    indices: &[usize],
+    completed: &PointCloud,
+) -> anyhow::Result<()> {
+    if let Some(&bad) = indices.iter().find(|&&i| i >= removed.len() || removed[i]) {
+        bail!("point index {bad} is outside the segmented cloud or in another segment");
+    }
+    // The kept points stay in order and completions are appended, so an input index i sits at i
+    // minus the removed indices below it.
+    let mut below = 0usize;
+    let shift: Vec<usize> = removed
+        .iter()
+        .map(|&r| {
+            let s = below;
+            below += usize::from(r);
+            s
+        })
+        .collect();
+    let shifted: Vec<usize> = indices.iter().map(|&i| i - shift[i]).collect();
+    *out = substitute(out, &shifted, completed)?;
+    for &i in indices {
+        removed[i] = true;
+    }
     Ok(())
 }

@@ -6,7 +6,7 @@ use crate::dataset::scene;
 use crate::progress::Progress;
 use anyhow::{Context, bail};
 use rayon::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `glassgrasp generate`.
@@ -52,17 +52,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("invalid value for `--count`: 0 (must be at least 1)");
     }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
-    if let Some(k) = args.scene {
-        if k >= args.count {
-            bail!("invalid value for `--scene`: {k} (must be below --count {})", args.count);
-        }
-        if k % shards != shard {
-            bail!(
-                "--scene {k} is not in --shard {shard}/{shards} (that shard makes the scenes ≡ {shard} mod {shards}): give its shard {}/{shards}, or leave out --shard",
-                k % shards
-            );
-        }
-    }
+    check_scene_in_shard(&args, shard, shards)?;
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 {
         bail!("invalid value for `--jobs`: 0 (must be at least 1)");
@@ -93,28 +83,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if skipped > 0 {
         bar.println(&format!("{skipped} scene(s) of this share already finished: skipped"));
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("starting the worker threads")?;
-    let results: Vec<(usize, anyhow::Result<scene::SceneRecord>)> = pool.install(|| {
-        pending
-            .par_iter()
-            .map(|&k| {
-                let r = scene::generate(&cfg, &hash, &args.out, k);
-                bar.set_message(format!("scene {k} done"));
-                bar.inc(1);
-                (k, r)
-            })
-            .collect()
-    });
+    let failures = generate_scenes(&cfg, &hash, &args.out, &pending, jobs, &bar)?;
     bar.finish();
     // Empty once every scene in flight is done (another shard may still be using it).
     std::fs::remove_dir(args.out.join(".staging")).ok();
     let seconds = start.elapsed().as_secs_f64();
-    let mut failures = Vec::new();
-    for (k, r) in results {
-        if let Err(e) = r {
-            failures.push(format!("scene {k} (seed {}): {e:#}", crate::dataset::config::scene_seed(cfg.seed, k)));
-        }
-    }
     let generated = pending.len() - failures.len();
     let run = RunSummary {
         shard: format!("{shard}/{shards}"),
@@ -143,4 +116,49 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("{first}");
     }
     Ok(())
+}
+
+/// `--scene k` must be below `--count` and in this shard.
+fn check_scene_in_shard(args: &Args, shard: usize, shards: usize) -> anyhow::Result<()> {
+    let Some(k) = args.scene else { return Ok(()) };
+    if k >= args.count {
+        bail!("invalid value for `--scene`: {k} (must be below --count {})", args.count);
+    }
+    if k % shards != shard {
+        bail!(
+            "--scene {k} is not in --shard {shard}/{shards} (that shard makes the scenes ≡ {shard} mod {shards}): give its shard {}/{shards}, or leave out --shard",
+            k % shards
+        );
+    }
+    Ok(())
+}
+
+/// Generates the scenes `pending` on `jobs` threads; returns the failures, each naming its
+/// scene and seed.
+fn generate_scenes(
+    cfg: &DatasetConfig,
+    hash: &str,
+    out: &Path,
+    pending: &[usize],
+    jobs: usize,
+    bar: &Progress,
+) -> anyhow::Result<Vec<String>> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("starting the worker threads")?;
+    let results: Vec<(usize, anyhow::Result<scene::SceneRecord>)> = pool.install(|| {
+        pending
+            .par_iter()
+            .map(|&k| {
+                let r = scene::generate(cfg, hash, out, k);
+                bar.set_message(format!("scene {k} done"));
+                bar.inc(1);
+                (k, r)
+            })
+            .collect()
+    });
+    Ok(results
+        .into_iter()
+        .filter_map(|(k, r)| {
+            r.err().map(|e| format!("scene {k} (seed {}): {e:#}", crate::dataset::config::scene_seed(cfg.seed, k)))
+        })
+        .collect())
 }

@@ -4,7 +4,8 @@
 //!   self-contained, for MuJoCo's viewer (`python -m mujoco.viewer --mjcf scene.xml` or
 //!   `simulate scene.xml`).
 //! - `twin run --scene <scene.json> --grasps <grasps.npy|json> [--mode arm|floating] --out
-//!   outcomes.json [--trajectory traj.json]`: executes every grasp, writes the outcomes.
+//!   outcomes.json [--trajectory traj.json] [--trial-config trial.json]`: executes every grasp,
+//!   writes the outcomes.
 //! - `twin bench --scene <scene.json> [--mode arm|floating]`: builds reference antipodal grasps
 //!   from the true geometry of every object, runs them and reports trials per second per thread.
 use crate::progress::Progress;
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use twin::collision::Decomposition;
 use twin::sim::{Outcome, TrialResult};
-use twin::{Grasp, Mode, ModelOptions, Twin};
+use twin::{Grasp, Mode, ModelOptions, TrialConfig, Twin};
 
 /// The terminal bar of the trials.
 const TRIALS_BAR: &str = "{bar:40} {pos}/{len} trials  {elapsed} (eta {eta})";
@@ -84,6 +85,10 @@ struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Trial parameters: a JSON `twin::TrialConfig` object with any of its fields (lift_height,
+    /// hold_time, …, SI units); the others keep their defaults, unknown fields are errors.
+    #[arg(long)]
+    trial_config: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -232,10 +237,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if let Some(p) = &a.trajectory {
                 check_writable("--trajectory", p)?;
             }
+            let trial = match &a.trial_config {
+                Some(p) => TrialConfig::read(p).context("--trial-config")?,
+                None => TrialConfig::default(),
+            };
             let scene = a.common.load_scene()?;
             let opts = a.common.options();
             let grasps = twin::grasp::read_grasps(&a.grasps)?;
-            let twin = Twin::new(&scene, &opts)?;
+            let twin = Twin::with_trial_config(&scene, &opts, trial)?;
             twin.check_grasps(&grasps)?;
             let t = Instant::now();
             let every = if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 };

@@ -195,10 +195,14 @@ pub struct TwinSettings {
     /// Grasps whose approach direction has a world z component above this are not executed (the
     /// arm stands on the desk and cannot come from below; 0 keeps side and top grasps). In [-1, 1].
     pub approach_max_z: f64,
+    /// `[twin.trial]`: the trial's motions, timings and thresholds (`twin::TrialConfig`, each
+    /// field with its unit; missing fields take the defaults). The executable top-k uses the
+    /// same values for its reach test.
+    pub trial: twin::TrialConfig,
 }
 impl Default for TwinSettings {
     fn default() -> Self {
-        TwinSettings { mode: twin::Mode::Arm, approach_max_z: 0.0 }
+        TwinSettings { mode: twin::Mode::Arm, approach_max_z: 0.0, trial: twin::TrialConfig::default() }
     }
 }
 
@@ -357,6 +361,7 @@ impl BenchConfig {
         if !(-1.0..=1.0).contains(&self.twin.approach_max_z) {
             bail!("`twin.approach_max_z` = {} must be within [-1, 1]", self.twin.approach_max_z);
         }
+        self.twin.trial.validate().context("`[twin.trial]`")?;
         if !(self.cloud.voxel_m >= 0.0 && self.cloud.voxel_m <= 0.05) {
             bail!("`cloud.voxel_m` = {} must be within [0, 0.05] m", self.cloud.voxel_m);
         }

@@ -89,28 +89,7 @@ pub fn match_segments(
             seg.input_points
         );
     }
-    let labels = attribute(&segmented.points, surfaces)?;
-    let truth_sets: Vec<Vec<usize>> = (0..scene.objects.len())
-        .map(|i| labels.iter().enumerate().filter(|(_, l)| **l == Some(i)).map(|(j, _)| j).collect())
-        .collect();
-    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-    for (si, s) in seg.segments.iter().enumerate() {
-        for (oi, t) in truth_sets.iter().enumerate() {
-            let iou = metrics::iou(&s.indices, t);
-            if iou >= MATCH_IOU {
-                pairs.push((iou, si, oi));
-            }
-        }
-    }
-    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut object_of_segment = vec![None; seg.segments.len()];
-    let mut segment_of_object = vec![None; scene.objects.len()];
-    for (iou, si, oi) in pairs {
-        if object_of_segment[si].is_none() && segment_of_object[oi].is_none() {
-            object_of_segment[si] = Some(oi);
-            segment_of_object[oi] = Some((si, iou));
-        }
-    }
+    let (segment_of_object, spurious) = assign_segments(scene, segmented, surfaces, &seg)?;
     let mut objects = Vec::new();
     let mut listed = Vec::new();
     let mut poses = Vec::new();
@@ -146,7 +125,6 @@ pub fn match_segments(
             done.is_some(),
         ));
     }
-    let spurious = object_of_segment.iter().filter(|o| o.is_none()).count();
     let file = SegmentationFile {
         ids: SegmentIds::Instance,
         note: Some(
@@ -162,6 +140,43 @@ pub fn match_segments(
     };
     file.write_to(out)?;
     Ok(MatchFile { objects, spurious })
+}
+
+/// A segment (index into a segmentation's `segments`) and its IoU with an object.
+type SegmentAndIou = (usize, f64);
+
+/// Per object (scene order), the segment (index into `seg.segments`) matched to it and their IoU,
+/// greedily by decreasing IoU (at least [`MATCH_IOU`]); and the number of segments left unmatched.
+fn assign_segments(
+    scene: &ResolvedScene,
+    segmented: &PointCloud,
+    surfaces: &[Vec<Vec3>],
+    seg: &SegmentationFile,
+) -> anyhow::Result<(Vec<Option<SegmentAndIou>>, usize)> {
+    let labels = attribute(&segmented.points, surfaces)?;
+    let truth_sets: Vec<Vec<usize>> = (0..scene.objects.len())
+        .map(|i| labels.iter().enumerate().filter(|(_, l)| **l == Some(i)).map(|(j, _)| j).collect())
+        .collect();
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (si, s) in seg.segments.iter().enumerate() {
+        for (oi, t) in truth_sets.iter().enumerate() {
+            let iou = metrics::iou(&s.indices, t);
+            if iou >= MATCH_IOU {
+                pairs.push((iou, si, oi));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut object_of_segment = vec![None; seg.segments.len()];
+    let mut segment_of_object = vec![None; scene.objects.len()];
+    for (iou, si, oi) in pairs {
+        if object_of_segment[si].is_none() && segment_of_object[oi].is_none() {
+            object_of_segment[si] = Some(oi);
+            segment_of_object[oi] = Some((si, iou));
+        }
+    }
+    let spurious = object_of_segment.iter().filter(|o| o.is_none()).count();
+    Ok((segment_of_object, spurious))
 }
 
 /// The pose error of an estimated pose against the object.

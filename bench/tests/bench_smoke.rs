@@ -229,6 +229,11 @@ fn bad_configs_are_named_errors_before_any_work() {
             "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[prior]\nclasses = [\"teapot\"]\n",
             "teapot",
         ),
+        (
+            "trial",
+            "name = \"x\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n[twin.trial]\nlift_height = -0.1\n",
+            "lift_height",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = base.join(format!("{name}.toml"));

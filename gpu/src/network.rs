@@ -61,6 +61,8 @@ pub struct GpuNerf {
 impl GpuNerf {
     /// Uploads `model` (and Adam moments, zero where `moments` is None); `check` is the
     /// non-finite check's buffer the Adam kernels read.
+    // Long on purpose: one list of the activation buffers and the bind groups that wire them;
+    // every binding names buffers made a few lines above, which a split would pass around.
     pub fn new(
         ctx: &GpuContext,
         k: &Kernels,

@@ -52,6 +52,8 @@ impl GpuTrainer {
     }
 
     /// As [`Self::new`] on an opened device.
+    // Long on purpose: the backend's checks and then the wiring of its ray, loss and grid buffers
+    // into bind groups, each naming buffers made just above.
     pub fn on(ctx: GpuContext, trainer: Trainer, data: &Dataset) -> Result<GpuTrainer> {
         let cfg = &trainer.model.config;
         if cfg.distortion_weight != 0.0 {

@@ -360,75 +360,11 @@ impl Randomization {
     /// the same spec.
     pub fn draw(&self, name: &str, seed: u64) -> Result<SceneSpec> {
         let mut r = Stream::new(seed, "randomize");
-        let mut objects = Vec::new();
-        let g = &self.glass;
-        let l = &self.liquid;
-        for _ in 0..draw_int(&mut r, g.count) {
-            let kind = pick(&mut r, &g.families).clone();
-            let ior = draw(&mut r, g.ior);
-            let tinted = (r.next_f64() as f32) < g.tint_probability;
-            let absorption = [draw(&mut r, g.absorption), draw(&mut r, g.absorption), draw(&mut r, g.absorption)];
-            let filled = (r.next_f64() as f32) < l.probability;
-            let liquid = LiquidSpec {
-                fill: draw(&mut r, l.fill),
-                ior: draw(&mut r, l.ior),
-                absorption: [draw(&mut r, l.absorption), draw(&mut r, l.absorption), draw(&mut r, l.absorption)],
-            };
-            objects.push(ObjectSpec {
-                kind,
-                count: 1,
-                ior: Some(ior),
-                absorption: tinted.then_some(absorption),
-                position: None,
-                yaw_deg: None,
-                liquid: filled.then_some(liquid),
-            });
-        }
-        for _ in 0..draw_int(&mut r, self.distractors.count) {
-            let kind = pick(&mut r, &self.distractors.kinds).clone();
-            objects.push(ObjectSpec { kind, count: 1, ior: None, absorption: None, position: None, yaw_deg: None, liquid: None });
-        }
+        let objects = self.draw_objects(&mut r);
         let k = &self.desk;
-        let colour = |r: &mut Stream| [draw(r, k.albedo), draw(r, k.albedo), draw(r, k.albedo)];
-        let texture = match pick(&mut r, &k.textures).as_str() {
-            "wood" => {
-                let (a, b) = (colour(&mut r), colour(&mut r));
-                let (light, dark) = if a.iter().sum::<f32>() >= b.iter().sum::<f32>() { (a, b) } else { (b, a) };
-                Texture::Wood { light, dark, ring_spacing: draw(&mut r, k.ring_spacing), seed: r.below(1 << 30) as u64 }
-            }
-            "checker" => Texture::Checker { a: colour(&mut r), b: colour(&mut r), size: draw(&mut r, k.checker_size) },
-            _ => Texture::Constant { color: colour(&mut r) },
-        };
-        let li = &self.lights;
-        let lights = (0..draw_int(&mut r, li.count))
-            .map(|_| {
-                let (offset, angle) = (draw(&mut r, li.offset), r.range(0.0, std::f64::consts::TAU) as f32);
-                let height = draw(&mut r, li.height);
-                let size = [draw(&mut r, li.size), draw(&mut r, li.size)];
-                let intensity = draw(&mut r, li.intensity);
-                let colour = blackbody_rgb(draw(&mut r, li.temperature_k));
-                LightSpec {
-                    centre: [offset * angle.cos(), offset * angle.sin(), height],
-                    size,
-                    radiance: colour.map(|c| c * intensity),
-                }
-            })
-            .collect();
-        let e = &self.environment;
-        let b = draw(&mut r, e.brightness);
-        let environment = match pick(&mut r, &e.kinds).as_str() {
-            "uniform" => Environment::Uniform { radiance: [0.8 * b; 3] },
-            "map" => Environment::Map {
-                path: pick(&mut r, &e.maps).clone(),
-                scale: b,
-                rotation: r.range(0.0, std::f64::consts::TAU) as f32,
-            },
-            _ => Environment::Sky {
-                zenith: [0.9 * b, 0.95 * b, 1.0 * b],
-                horizon: [0.7 * b, 0.7 * b, 0.68 * b],
-                ground: [0.25 * b, 0.22 * b, 0.2 * b],
-            },
-        };
+        let texture = self.draw_desk_texture(&mut r);
+        let lights = self.draw_lights(&mut r);
+        let environment = self.draw_environment(&mut r);
         let c = &self.camera;
         let panoramic = PanoramicSpec {
             views: draw_int(&mut r, c.views),
@@ -455,6 +391,92 @@ impl Randomization {
             render: self.render.clone(),
         };
         Ok(spec)
+    }
+
+    /// Draws the glassware (family, glass, tint, liquid) and then the distractors.
+    fn draw_objects(&self, r: &mut Stream) -> Vec<ObjectSpec> {
+        let mut objects = Vec::new();
+        let g = &self.glass;
+        let l = &self.liquid;
+        for _ in 0..draw_int(r, g.count) {
+            let kind = pick(r, &g.families).clone();
+            let ior = draw(r, g.ior);
+            let tinted = (r.next_f64() as f32) < g.tint_probability;
+            let absorption = [draw(r, g.absorption), draw(r, g.absorption), draw(r, g.absorption)];
+            let filled = (r.next_f64() as f32) < l.probability;
+            let liquid = LiquidSpec {
+                fill: draw(r, l.fill),
+                ior: draw(r, l.ior),
+                absorption: [draw(r, l.absorption), draw(r, l.absorption), draw(r, l.absorption)],
+            };
+            objects.push(ObjectSpec {
+                kind,
+                count: 1,
+                ior: Some(ior),
+                absorption: tinted.then_some(absorption),
+                position: None,
+                yaw_deg: None,
+                liquid: filled.then_some(liquid),
+            });
+        }
+        for _ in 0..draw_int(r, self.distractors.count) {
+            let kind = pick(r, &self.distractors.kinds).clone();
+            objects.push(ObjectSpec { kind, count: 1, ior: None, absorption: None, position: None, yaw_deg: None, liquid: None });
+        }
+        objects
+    }
+
+    /// Draws the desk's texture: its kind, then its colours and parameters.
+    fn draw_desk_texture(&self, r: &mut Stream) -> Texture {
+        let k = &self.desk;
+        let colour = |r: &mut Stream| [draw(r, k.albedo), draw(r, k.albedo), draw(r, k.albedo)];
+        match pick(r, &k.textures).as_str() {
+            "wood" => {
+                let (a, b) = (colour(r), colour(r));
+                let (light, dark) = if a.iter().sum::<f32>() >= b.iter().sum::<f32>() { (a, b) } else { (b, a) };
+                Texture::Wood { light, dark, ring_spacing: draw(r, k.ring_spacing), seed: r.below(1 << 30) as u64 }
+            }
+            "checker" => Texture::Checker { a: colour(r), b: colour(r), size: draw(r, k.checker_size) },
+            _ => Texture::Constant { color: colour(r) },
+        }
+    }
+
+    /// Draws the area lights above the desk: position, size, intensity and colour temperature.
+    fn draw_lights(&self, r: &mut Stream) -> Vec<LightSpec> {
+        let li = &self.lights;
+        (0..draw_int(r, li.count))
+            .map(|_| {
+                let (offset, angle) = (draw(r, li.offset), r.range(0.0, std::f64::consts::TAU) as f32);
+                let height = draw(r, li.height);
+                let size = [draw(r, li.size), draw(r, li.size)];
+                let intensity = draw(r, li.intensity);
+                let colour = blackbody_rgb(draw(r, li.temperature_k));
+                LightSpec {
+                    centre: [offset * angle.cos(), offset * angle.sin(), height],
+                    size,
+                    radiance: colour.map(|c| c * intensity),
+                }
+            })
+            .collect()
+    }
+
+    /// Draws the environment: its brightness, then its kind (and a map's file and rotation).
+    fn draw_environment(&self, r: &mut Stream) -> Environment {
+        let e = &self.environment;
+        let b = draw(r, e.brightness);
+        match pick(r, &e.kinds).as_str() {
+            "uniform" => Environment::Uniform { radiance: [0.8 * b; 3] },
+            "map" => Environment::Map {
+                path: pick(r, &e.maps).clone(),
+                scale: b,
+                rotation: r.range(0.0, std::f64::consts::TAU) as f32,
+            },
+            _ => Environment::Sky {
+                zenith: [0.9 * b, 0.95 * b, 1.0 * b],
+                horizon: [0.7 * b, 0.7 * b, 0.68 * b],
+                ground: [0.25 * b, 0.22 * b, 0.2 * b],
+            },
+        }
     }
 
     /// Draws and resolves the scene with `seed`. When none of the layouts [`SceneSpec::resolve`]

@@ -334,52 +334,67 @@ impl ResolvedScene {
         if self.objects.is_empty() {
             return Err(SceneError::invalid("objects", "[]", "a scene needs at least one object"));
         }
-        for (i, o) in self.objects.iter().enumerate() {
-            let field = format!("objects[{i}] ({})", o.name);
-            check_file_stem(&format!("objects[{i}].name"), &o.name)?;
-            if o.id == 0 {
-                return Err(SceneError::invalid(format!("{field}.id"), 0, "must be ≥ 1 (0 is the background)"));
-            }
-            if let Some(p) = self.objects[..i].iter().find(|p| p.id == o.id || p.name == o.name) {
-                let (what, value) = if p.id == o.id { ("id", o.id.to_string()) } else { ("name", o.name.clone()) };
-                return Err(SceneError::invalid(format!("{field}.{what}"), value, format!("is also the {what} of `{}`", p.name)));
-            }
-            o.validate(&field)?;
-            let pose = &o.world_from_object;
-            let t = pose.translation;
-            for (k, v) in [t.x, t.y].iter().enumerate() {
-                let half = 0.5 * d.size[k];
-                check_range(&format!("{field}.world_from_object.translation[{k}]"), *v, -half, half)?;
-            }
-            let lowest = o.world_mesh().bounds().map_or(0.0, |(lo, _)| lo.z);
-            if lowest < -BELOW_DESK_TOLERANCE {
-                return Err(SceneError::invalid(
-                    format!("{field}.world_from_object"),
-                    format!("lowest point at z = {lowest} m"),
-                    format!("the object must stand on the desk (lowest point z ≥ −{BELOW_DESK_TOLERANCE} m)"),
-                ));
-            }
-            let r = o.shape.bounding_radius();
-            for p in &self.objects[..i] {
-                let gap = (t - p.world_from_object.translation).truncate().length() - r - p.shape.bounding_radius();
-                if gap < -OVERLAP_TOLERANCE {
-                    return Err(SceneError::invalid(
-                        format!("{field}.world_from_object.translation"),
-                        format!("{:?}", t.to_array()),
-                        format!(
-                            "overlaps `{}`: their bounding cylinders (radii {r} and {} m) intersect by {} m",
-                            p.name,
-                            p.shape.bounding_radius(),
-                            -gap
-                        ),
-                    ));
-                }
-            }
+        for i in 0..self.objects.len() {
+            self.validate_object(i)?;
         }
         for (i, l) in self.lights.iter().enumerate() {
             l.validate(&format!("lights[{i}]"))?;
         }
         self.environment.validate()?;
+        self.validate_rigs()?;
+        self.render.validate()
+    }
+
+    /// Checks `objects[i]`: its name and id (unique among the objects before it), its shape and
+    /// material, that it stands on the desk and that it overlaps none of the objects before it.
+    fn validate_object(&self, i: usize) -> Result<()> {
+        let d = &self.desk;
+        let o = &self.objects[i];
+        let field = format!("objects[{i}] ({})", o.name);
+        check_file_stem(&format!("objects[{i}].name"), &o.name)?;
+        if o.id == 0 {
+            return Err(SceneError::invalid(format!("{field}.id"), 0, "must be ≥ 1 (0 is the background)"));
+        }
+        if let Some(p) = self.objects[..i].iter().find(|p| p.id == o.id || p.name == o.name) {
+            let (what, value) = if p.id == o.id { ("id", o.id.to_string()) } else { ("name", o.name.clone()) };
+            return Err(SceneError::invalid(format!("{field}.{what}"), value, format!("is also the {what} of `{}`", p.name)));
+        }
+        o.validate(&field)?;
+        let pose = &o.world_from_object;
+        let t = pose.translation;
+        for (k, v) in [t.x, t.y].iter().enumerate() {
+            let half = 0.5 * d.size[k];
+            check_range(&format!("{field}.world_from_object.translation[{k}]"), *v, -half, half)?;
+        }
+        let lowest = o.world_mesh().bounds().map_or(0.0, |(lo, _)| lo.z);
+        if lowest < -BELOW_DESK_TOLERANCE {
+            return Err(SceneError::invalid(
+                format!("{field}.world_from_object"),
+                format!("lowest point at z = {lowest} m"),
+                format!("the object must stand on the desk (lowest point z ≥ −{BELOW_DESK_TOLERANCE} m)"),
+            ));
+        }
+        let r = o.shape.bounding_radius();
+        for p in &self.objects[..i] {
+            let gap = (t - p.world_from_object.translation).truncate().length() - r - p.shape.bounding_radius();
+            if gap < -OVERLAP_TOLERANCE {
+                return Err(SceneError::invalid(
+                    format!("{field}.world_from_object.translation"),
+                    format!("{:?}", t.to_array()),
+                    format!(
+                        "overlaps `{}`: their bounding cylinders (radii {r} and {} m) intersect by {} m",
+                        p.name,
+                        p.shape.bounding_radius(),
+                        -gap
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the rigs: unique names, at least one camera each, valid cameras with unique names.
+    fn validate_rigs(&self) -> Result<()> {
         for (i, rig) in self.rigs.iter().enumerate() {
             check_file_stem(&format!("rigs[{i}].name"), &rig.name)?;
             if self.rigs[..i].iter().any(|r| r.name == rig.name) {
@@ -396,7 +411,7 @@ impl ResolvedScene {
                 }
             }
         }
-        self.render.validate()
+        Ok(())
     }
 
     /// The rig called `name`.

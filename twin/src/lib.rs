@@ -7,7 +7,10 @@
 //! - [`ur3e`]: the arm's published kinematics and limits, FK and closed-form IK;
 //! - [`gripper`]: the 2F-85's figures and how its linkage is modelled;
 //! - [`grasp`]: graspnetAPI grasps and their `.npy` / `.json` files;
-//! - [`sim`]: the trial sequence, outcomes, and parallel trials ([`sim::Twin::run_all`]).
+//! - [`sim`]: the trial sequence, outcomes, and parallel trials ([`sim::Twin::run_all`]);
+//! - [`plan`]: IK, approach and lift paths and the collision-checked transit of the arm;
+//! - [`trial`]: the trial's parameters ([`TrialConfig`]: timing, distances, thresholds);
+//! - [`trajectory`]: the recorded states of a trial, for replaying it.
 //!
 //! World frame: right-handed, z up, desk top at z = 0 (as everywhere in glassgrasp); SI units.
 //!
@@ -25,11 +28,17 @@ pub mod collision;
 pub mod error;
 pub mod grasp;
 pub mod gripper;
+mod index;
 pub mod model;
+pub mod plan;
 pub mod sim;
+pub mod trajectory;
+pub mod trial;
 pub mod ur3e;
 
 pub use error::{Result, TwinError};
 pub use grasp::Grasp;
 pub use model::{ArmPlacement, Mode, ModelOptions};
-pub use sim::{ArmKinematics, Outcome, TrialResult, Twin};
+pub use plan::ArmKinematics;
+pub use sim::{Outcome, TrialResult, Twin};
+pub use trial::TrialConfig;

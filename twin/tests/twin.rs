@@ -4,7 +4,7 @@ use glam::{DMat3, DVec3, Quat, Vec3};
 use scenes::glassware::{CylindricalCup, Glassware};
 use scenes::{Pose, ResolvedScene, SceneObject, SceneSpec, Shape};
 use twin::collision::Decomposition;
-use twin::{Grasp, Mode, ModelOptions, Outcome, Twin};
+use twin::{Grasp, Mode, ModelOptions, Outcome, TrialConfig, Twin};
 
 const CUP: CylindricalCup = CylindricalCup { radius_bottom: 0.031, radius_top: 0.034, height: 0.10, wall: 0.003, base: 0.008 };
 const CUP_AT: Vec3 = Vec3::new(0.02, 0.03, 0.0);
@@ -133,6 +133,24 @@ fn centred_antipodal_grasp_succeeds_in_both_modes() {
         // The pads stop at the cup's diameter (minus a little penetration).
         assert!((r.closed_width - 2.0 * 0.0336).abs() < 0.003, "{r:?}");
     }
+}
+
+/// A `TrialConfig` reaches the trial: a 5 cm lift lifts the cup 5 cm in both modes; an invalid
+/// config is refused when the twin is built.
+#[test]
+fn the_trial_config_sets_the_lift() {
+    let scene = cup_scene();
+    let trial = TrialConfig { lift_height: 0.05, ..TrialConfig::default() };
+    for mode in [Mode::Floating, Mode::Arm] {
+        let twin = Twin::with_trial_config(&scene, &opts(mode), trial).unwrap();
+        assert_eq!(twin.trial_config(), &trial);
+        let r = run(&twin, &top_down_grasp(0.0, None));
+        assert_eq!(r.outcome, Outcome::Success, "{mode:?}: {r:?}");
+        assert!((r.lift_height - 0.05).abs() < 0.01, "{mode:?}: lifted {} m", r.lift_height);
+    }
+    let bad = TrialConfig { approach_time: -1.0, ..TrialConfig::default() };
+    let msg = Twin::with_trial_config(&scene, &opts(Mode::Arm), bad).err().unwrap().to_string();
+    assert!(msg.contains("approach_time") && msg.contains("-1"), "{msg}");
 }
 
 #[test]

@@ -219,22 +219,7 @@ pub(super) fn train(a: TrainArgs) -> anyhow::Result<()> {
     let data = Dataset::load(&a.data, LoadOptions { masks: true, depth: true })?;
     let (train_views, held_out) = data.split(a.holdout_every);
     let reference = load_reference(a.reference.as_deref(), &data, &held_out)?;
-    let trainer = match &a.resume {
-        Some(ckpt) => {
-            let t = checkpoint::load(ckpt)?;
-            t.check_data(&data)?;
-            t
-        }
-        None => {
-            let mut cfg: NerfConfig = match &a.config {
-                Some(p) => serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-                    .with_context(|| format!("parsing {}", p.display()))?,
-                None => NerfConfig::default(),
-            };
-            cfg.seed = a.seed;
-            Trainer::new(cfg, &data, train_views.clone())?
-        }
-    };
+    let trainer = new_or_resumed(&a, &data, &train_views)?;
     let steps = match (a.steps, a.budget_s) {
         (Some(s), _) => s,
         (None, Some(_)) => u64::MAX,
@@ -298,9 +283,53 @@ pub(super) fn train(a: TrainArgs) -> anyhow::Result<()> {
             m.depth_opaque.map_or("-".into(), |d| format!("{:.1} mm", 1e3 * d.mae))
         );
     }
+    let report = train_report(&a, trainer, device, run, metrics, reference_scores);
+    println!(
+        "{} steps in {:.1} s: {:.0} k samples/s (encoding {:.0} %, MLP {:.0} %, marching {:.0} %, other {:.0} %); held-out PSNR {}",
+        trainer.step,
+        report.train_seconds,
+        report.samples_per_second / 1e3,
+        100.0 * report.share_encoding,
+        100.0 * report.share_mlp,
+        100.0 * report.share_march,
+        100.0 * (report.share_composite + report.share_adam + report.share_grid),
+        report.mean_psnr.map_or("-".into(), |p| format!("{p:.2} dB"))
+    );
+    report.write_to(&a.out)?;
+    let path = TrainReport::path_in(&a.out);
+    println!("wrote {} and {}", ckpt.display(), path.display());
+    Ok(())
+}
+
+/// The trainer of a new run (`--config`, `--seed`) or of the checkpoint `--resume` names
+/// (checked against the data).
+fn new_or_resumed(a: &TrainArgs, data: &Dataset, train_views: &[usize]) -> anyhow::Result<Trainer> {
+    if let Some(ckpt) = &a.resume {
+        let t = checkpoint::load(ckpt)?;
+        t.check_data(data)?;
+        return Ok(t);
+    }
+    let mut cfg: NerfConfig = match &a.config {
+        Some(p) => serde_json::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+            .with_context(|| format!("parsing {}", p.display()))?,
+        None => NerfConfig::default(),
+    };
+    cfg.seed = a.seed;
+    Ok(Trainer::new(cfg, data, train_views.to_vec())?)
+}
+
+/// `train.json` of a finished run.
+fn train_report(
+    a: &TrainArgs,
+    trainer: &Trainer,
+    device: String,
+    run: nerf::RunSummary,
+    metrics: Vec<ViewMetrics>,
+    reference_scores: Vec<ReferenceScore>,
+) -> TrainReport {
     let (train_s, samples, totals) = (run.train_seconds, run.samples, run.phase_seconds);
     let total = train_s.max(1e-9);
-    let report = TrainReport {
+    TrainReport {
         format_version: TrainReport::FORMAT_VERSION,
         data: a.data.clone(),
         steps: trainer.step,
@@ -323,22 +352,7 @@ pub(super) fn train(a: TrainArgs) -> anyhow::Result<()> {
         mean_psnr_reference: mean(reference_scores.iter().map(|r| r.psnr)),
         mean_noise_psnr: mean(reference_scores.iter().map(|r| r.noise_psnr)),
         reference: reference_scores,
-    };
-    println!(
-        "{} steps in {:.1} s: {:.0} k samples/s (encoding {:.0} %, MLP {:.0} %, marching {:.0} %, other {:.0} %); held-out PSNR {}",
-        trainer.step,
-        train_s,
-        report.samples_per_second / 1e3,
-        100.0 * report.share_encoding,
-        100.0 * report.share_mlp,
-        100.0 * report.share_march,
-        100.0 * (report.share_composite + report.share_adam + report.share_grid),
-        report.mean_psnr.map_or("-".into(), |p| format!("{p:.2} dB"))
-    );
-    report.write_to(&a.out)?;
-    let path = TrainReport::path_in(&a.out);
-    println!("wrote {} and {}", ckpt.display(), path.display());
-    Ok(())
+    }
 }
 
 /// The progress bar and `--log-every` lines of `nerf train`.

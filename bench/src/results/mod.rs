@@ -244,7 +244,7 @@ pub struct Execution {
     /// Attempts without a predicted grasp.
     pub no_grasp: usize,
     /// Of the simulated attempts, those in which some object moved faster than the twin's
-    /// `UNSTABLE_SPEED` (2 m/s): a failure of the simulation (counted in their outcome above,
+    /// `[twin.trial] unstable_speed` (default 2 m/s): a failure of the simulation (counted in their outcome above,
     /// but not to be trusted).
     pub unstable: usize,
 }

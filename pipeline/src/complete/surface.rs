@@ -40,18 +40,7 @@ impl Default for GridConfig {
 
 /// Meshes the zero level of `decoder` with code `z` over the box `[lo, hi]` (unit-height frame).
 pub fn extract_surface(decoder: &SdfDecoder, z: &[f32], lo: Vec3, hi: Vec3, grid: &GridConfig) -> Result<SurfaceMesh> {
-    if !(grid.cell.is_finite() && grid.cell > 0.0) || grid.coarse == 0 || grid.coarse > 16 {
-        return Err(PipelineError::invalid(
-            "grid",
-            format!("cell {} must be > 0 and coarse {} within [1, 16]", grid.cell, grid.coarse),
-        ));
-    }
-    if z.len() != decoder.config.latent_dim {
-        return Err(PipelineError::invalid(
-            "latent code",
-            format!("{} values for a decoder of {}", z.len(), decoder.config.latent_dim),
-        ));
-    }
+    check_inputs(decoder, z, grid)?;
     let k = grid.coarse;
     // Fine node counts rounded up to whole coarse cells.
     let cells = ((hi - lo) / grid.cell).ceil();
@@ -71,14 +60,59 @@ pub fn extract_surface(decoder: &SdfDecoder, z: &[f32], lo: Vec3, hi: Vec3, grid
         }
     }
     let coarse_vals = decoder.eval(z, &coarse_pts);
-    let cidx = |i: usize, j: usize, l: usize| i + cdims[0] * (j + cdims[1] * l);
     // Every point of a cube lies within √3/2 of its edge from a corner, so for a distance-like
     // field a cell the surface crosses has a corner with |f| below that (15 % margin).
     let band = 1.0 * k as f32 * grid.cell;
     let mut field = vec![0.0f32; total];
+    let mut to_eval = fill_coarse_cells(&coarse_vals, cdims, dims, k, band, &mut field);
+    to_eval.sort_unstable();
+    let pts: Vec<Vec3> = to_eval
+        .iter()
+        .map(|&f| {
+            let (i, rest) = (f % dims[0], f / dims[0]);
+            node(i, rest % dims[1], rest / dims[1])
+        })
+        .collect();
+    let vals = decoder.eval(z, &pts);
+    for (&f, v) in to_eval.iter().zip(vals) {
+        field[f] = v;
+    }
+    Ok(mesh_field(&field, dims, lo, grid.cell))
+}
+
+/// Fails on a grid cell that is not a positive number, a coarse factor outside [1, 16] or a code
+/// of the wrong length.
+fn check_inputs(decoder: &SdfDecoder, z: &[f32], grid: &GridConfig) -> Result<()> {
+    if !(grid.cell.is_finite() && grid.cell > 0.0) || grid.coarse == 0 || grid.coarse > 16 {
+        return Err(PipelineError::invalid(
+            "grid",
+            format!("cell {} must be > 0 and coarse {} within [1, 16]", grid.cell, grid.coarse),
+        ));
+    }
+    if z.len() != decoder.config.latent_dim {
+        return Err(PipelineError::invalid(
+            "latent code",
+            format!("{} values for a decoder of {}", z.len(), decoder.config.latent_dim),
+        ));
+    }
+    Ok(())
+}
+
+/// Walks the coarse cells (`cdims` nodes, `k` fine cells per edge, fine grid `dims`): the fine
+/// nodes of cells near or across the surface are returned for evaluation (each once, in walk
+/// order), those of the other cells are interpolated trilinearly into `field`.
+fn fill_coarse_cells(
+    coarse_vals: &[f32],
+    cdims: [usize; 3],
+    dims: [usize; 3],
+    k: usize,
+    band: f32,
+    field: &mut [f32],
+) -> Vec<usize> {
+    let cidx = |i: usize, j: usize, l: usize| i + cdims[0] * (j + cdims[1] * l);
     let fidx = |i: usize, j: usize, l: usize| i + dims[0] * (j + dims[1] * l);
     let mut to_eval: Vec<usize> = Vec::new();
-    let mut seen = vec![false; total];
+    let mut seen = vec![false; field.len()];
     for cl in 0..cdims[2] - 1 {
         for cj in 0..cdims[1] - 1 {
             for ci in 0..cdims[0] - 1 {
@@ -109,26 +143,19 @@ pub fn extract_surface(decoder: &SdfDecoder, z: &[f32], lo: Vec3, hi: Vec3, grid
             }
         }
     }
-    to_eval.sort_unstable();
-    let pts: Vec<Vec3> = to_eval
-        .iter()
-        .map(|&f| {
-            let (i, rest) = (f % dims[0], f / dims[0]);
-            node(i, rest % dims[1], rest / dims[1])
-        })
-        .collect();
-    let vals = decoder.eval(z, &pts);
-    for (&f, v) in to_eval.iter().zip(vals) {
-        field[f] = v;
-    }
+    to_eval
+}
+
+/// Surface nets over the sampled `field` (grid `dims` of edge `cell` from `lo`).
+fn mesh_field(field: &[f32], dims: [usize; 3], lo: Vec3, cell: f32) -> SurfaceMesh {
     let shape = RuntimeShape::<u32, 3>::new(dims.map(|d| d as u32));
     debug_assert_eq!(shape.linearize([1, 0, 0]), 1);
     let mut buffer = SurfaceNetsBuffer::default();
-    surface_nets(&field, &shape, [0; 3], dims.map(|d| d as u32 - 1), &mut buffer);
-    let positions = buffer.positions.iter().map(|p| lo + Vec3::from_array(*p) * grid.cell).collect();
+    surface_nets(field, &shape, [0; 3], dims.map(|d| d as u32 - 1), &mut buffer);
+    let positions = buffer.positions.iter().map(|p| lo + Vec3::from_array(*p) * cell).collect();
     let normals = buffer.normals.iter().map(|n| Vec3::from_array(*n).normalize_or_zero()).collect();
     let triangles = buffer.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
-    Ok(SurfaceMesh { positions, normals, triangles })
+    SurfaceMesh { positions, normals, triangles }
 }
 
 #[cfg(test)]

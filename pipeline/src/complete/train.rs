@@ -12,7 +12,7 @@
 //! rayon thread count (on CPUs with the same SIMD kernels: `matrixmultiply` picks an FMA or a
 //! non-FMA kernel at run time, which changes the last bits).
 use super::decoder::{DecoderCache, SdfDecoder};
-use super::prior::{Prior, PriorConfig, TrainReport};
+use super::prior::{Prior, PriorConfig, TrainConfig, TrainReport};
 use super::sdf::{MeshSdf, SdfSamples, gaussian, sample_sdf};
 use super::shapes::PriorShape;
 use crate::error::{PipelineError, Result};
@@ -91,10 +91,10 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
     let l = config.decoder.latent_dim;
     let mut decoder = SdfDecoder::new(&config.decoder, rng::hash(config.seed, &[0x646563]))?;
     let code_seed = rng::hash(config.seed, &[0x636f6465]);
-    let mut codes: Vec<f32> = (0..n_shapes * l).map(|i| t.code_init_std * gaussian(code_seed, &[i as u64])).collect();
+    let values: Vec<f32> = (0..n_shapes * l).map(|i| t.code_init_std * gaussian(code_seed, &[i as u64])).collect();
     let mut weight_states: Vec<AdamState> = decoder.params().iter().map(|p| AdamState::new(p.len())).collect();
-    let mut code_states: Vec<AdamState> = (0..n_shapes).map(|_| AdamState::new(l)).collect();
-    let mut code_steps = vec![0u64; n_shapes];
+    let states: Vec<AdamState> = (0..n_shapes).map(|_| AdamState::new(l)).collect();
+    let mut codes = Codes { values, states, steps: vec![0u64; n_shapes], dim: l };
     let batch_seed = rng::hash(config.seed, &[0x62617463]);
     let mut step = 0u64;
     let (mut first_loss, mut last_loss) = (f32::NAN, f32::NAN);
@@ -108,18 +108,7 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
         for batch in order.chunks(t.shapes_per_batch) {
             step += 1;
             let rows = batch.len() * per;
-            let mut points = Vec::with_capacity(rows);
-            let mut targets = Vec::with_capacity(rows);
-            let mut batch_codes = Vec::with_capacity(rows * l);
-            for &s in batch {
-                let pool = &set.samples[s];
-                for j in 0..per {
-                    let k = (rng::hash(batch_seed, &[step, s as u64, j as u64]) % pool.points.len() as u64) as usize;
-                    points.push(pool.points[k]);
-                    targets.push(pool.sdf[k]);
-                    batch_codes.extend_from_slice(&codes[s * l..(s + 1) * l]);
-                }
-            }
+            let (points, targets, batch_codes) = codes.draw_batch(set, batch, per, batch_seed, step);
             decoder.forward(&batch_codes, &points, &mut cache);
             let mut dout = vec![0.0f32; rows];
             let loss = clamped_l1(cache.output(), &targets, t.clamp, &mut dout);
@@ -136,33 +125,77 @@ pub fn train_prior(config: &PriorConfig, set: &TrainingSet, mut progress: impl F
             for ((p, g), st) in decoder.params_and_grads(&mut grad).into_iter().zip(weight_states.iter_mut()) {
                 t.adam.update(step, p, g, st, 0.0, false);
             }
-            // Codes: the summed per-row gradients of each shape plus the regulariser.
-            let lr_scale = t.adam.lr_at(step) / t.adam.lr;
-            let code_adam = AdamConfig { lr: t.code_lr * lr_scale, decay_start: u64::MAX, ..t.adam.clone() };
-            for (b, &s) in batch.iter().enumerate() {
-                let z = &mut codes[s * l..(s + 1) * l];
-                let mut g = vec![0.0f32; l];
-                for j in 0..per {
-                    let row = b * per + j;
-                    g.iter_mut().zip(&dz[row * l..(row + 1) * l]).for_each(|(a, d)| *a += d);
-                }
-                g.iter_mut().zip(z.iter()).for_each(|(a, zi)| *a += 2.0 * t.code_reg * zi / batch.len() as f32);
-                code_steps[s] += 1;
-                code_adam.update(code_steps[s], z, &mut g, &mut code_states[s], 0.0, false);
-            }
+            codes.update(t, step, batch, &dz);
         }
         let mean = (epoch_loss / epoch_rows.max(1) as f64) as f32;
         if epoch == 0 {
             first_loss = mean;
         }
         last_loss = mean;
-        let code_norm2 = codes.chunks(l).map(|z| z.iter().map(|v| v * v).sum::<f32>()).sum::<f32>() / n_shapes as f32;
+        let code_norm2 = codes.values.chunks(l).map(|z| z.iter().map(|v| v * v).sum::<f32>()).sum::<f32>() / n_shapes as f32;
         progress(EpochProgress { epoch: epoch + 1, epochs: t.epochs, loss: mean, code_norm2 });
     }
     let n_samples = set.samples.iter().map(|s| s.points.len()).sum();
     let report =
         TrainReport { epochs: t.epochs, steps: step, first_loss, final_loss: last_loss, n_params: decoder.n_params(), n_samples };
-    Ok(Prior { config: config.clone(), decoder, codes, report: Some(report) })
+    Ok(Prior { config: config.clone(), decoder, codes: codes.values, report: Some(report) })
+}
+
+/// The training codes (`dim` values per shape, in shape order) with each one's Adam moments and
+/// step count.
+struct Codes {
+    values: Vec<f32>,
+    states: Vec<AdamState>,
+    steps: Vec<u64>,
+    dim: usize,
+}
+
+impl Codes {
+    /// The rows of one batch: `per` samples of each shape drawn by hash of the step, with their
+    /// targets and the shape's code repeated per row.
+    fn draw_batch(
+        &self,
+        set: &TrainingSet,
+        batch: &[usize],
+        per: usize,
+        batch_seed: u64,
+        step: u64,
+    ) -> (Vec<Vec3>, Vec<f32>, Vec<f32>) {
+        let l = self.dim;
+        let rows = batch.len() * per;
+        let mut points = Vec::with_capacity(rows);
+        let mut targets = Vec::with_capacity(rows);
+        let mut batch_codes = Vec::with_capacity(rows * l);
+        for &s in batch {
+            let pool = &set.samples[s];
+            for j in 0..per {
+                let k = (rng::hash(batch_seed, &[step, s as u64, j as u64]) % pool.points.len() as u64) as usize;
+                points.push(pool.points[k]);
+                targets.push(pool.sdf[k]);
+                batch_codes.extend_from_slice(&self.values[s * l..(s + 1) * l]);
+            }
+        }
+        (points, targets, batch_codes)
+    }
+
+    /// Adam on the batch's codes: the summed per-row gradients `dz` of each shape plus the
+    /// regulariser.
+    fn update(&mut self, t: &TrainConfig, step: u64, batch: &[usize], dz: &[f32]) {
+        let (l, per) = (self.dim, t.samples_per_shape);
+        let lr_scale = t.adam.lr_at(step) / t.adam.lr;
+        let code_adam = AdamConfig { lr: t.code_lr * lr_scale, decay_start: u64::MAX, ..t.adam.clone() };
+        for (b, &s) in batch.iter().enumerate() {
+            let z = &mut self.values[s * l..(s + 1) * l];
+            let mut g = vec![0.0f32; l];
+            for j in 0..per {
+                let row = b * per + j;
+                g.iter_mut().zip(&dz[row * l..(row + 1) * l]).for_each(|(a, d)| *a += d);
+            }
+            g.iter_mut().zip(z.iter()).for_each(|(a, zi)| *a += 2.0 * t.code_reg * zi / batch.len() as f32);
+            self.steps[s] += 1;
+            code_adam.update(self.steps[s], z, &mut g, &mut self.states[s], 0.0, false);
+        }
+    }
 }
 
 /// Mean clamped L1 error of `prior` on samples `s` with code `z` (unit-height frame).

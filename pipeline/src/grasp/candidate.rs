@@ -79,6 +79,44 @@ pub(super) fn judge(
     depth: f32,
     cfg: &GraspConfig,
 ) -> std::result::Result<Judged, Rejection> {
+    let (lo, hi) = held_run(scene, local, own, depth, cfg)?;
+    let width = hi - lo + cfg.width_margin;
+    if width > cfg.gripper.max_width {
+        return Err(Rejection::TooWide);
+    }
+    let c = 0.5 * (lo + hi);
+    let (on_line, on_pads) = points_between(scene, local, own, c, width, depth, cfg)?;
+    let to_grip = rotation.transpose();
+    let closing = rotation.y_axis;
+    let need =
+        |pair: &[(Vec3, Vec3); 2]| closure::required_friction(pair[0].0, to_grip * pair[0].1, pair[1].0, to_grip * pair[1].1);
+    let crossings = line_crossings(&on_line, &to_grip, depth, width);
+    let label = contact_pair(&crossings, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
+    let pads = contact_pair(&on_pads, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
+    let mu_label = need(&label).ok_or(Rejection::NoContact)?;
+    let mu_pads = need(&pads).ok_or(Rejection::NoContact)?;
+    let mu_min = closure::quantise_mu(mu_label, &cfg.mu_grid).ok_or(Rejection::NoForceClosure)?;
+    Ok(Judged {
+        shift_y: c,
+        width,
+        mu_required: mu_pads,
+        mu_min,
+        tip_distance: depth - pads[0].0.x.max(pads[1].0.x),
+        contacts: [label[0].0, label[1].0],
+        normals_world: [label[0].1, label[1].1],
+    })
+}
+
+/// The y extent (gripper frame, before centring) of the run of the object's points between the
+/// fingers that the grasp holds: runs split at gaps a finger fits in, the one at the grasp point
+/// (or the two around it).
+fn held_run(
+    scene: &GraspScene,
+    local: &[Local],
+    own: u32,
+    depth: f32,
+    cfg: &GraspConfig,
+) -> std::result::Result<(f32, f32), Rejection> {
     let g = &cfg.gripper;
     let mut ys: Vec<f32> = local
         .iter()
@@ -95,23 +133,36 @@ pub(super) fn judge(
         let last = runs.last_mut().expect("runs is non-empty");
         if y - last.1 >= gap { runs.push((y, y)) } else { last.1 = y }
     }
-    let (lo, hi) = match runs.iter().position(|r| r.1 >= 0.0) {
+    Ok(match runs.iter().position(|r| r.1 >= 0.0) {
         Some(i) if runs[i].0 <= 0.0 => runs[i],
         Some(0) => runs[0],
         Some(i) => (runs[i - 1].0, runs[i].1),
         None => *runs.last().expect("runs is non-empty"),
-    };
-    let width = hi - lo + cfg.width_margin;
-    if width > g.max_width {
-        return Err(Rejection::TooWide);
-    }
-    let c = 0.5 * (lo + hi);
+    })
+}
+
+/// Points in the gripper frame with their normals in the world frame.
+type OrientedPoints = Vec<(Vec3, Vec3)>;
+
+/// Centres the points on `c` and sorts them against the gripper of `width`: the object's points
+/// near the fingertip line and on the pads (centred position, world normal); a collision beyond
+/// the tolerance or too few of the object's points between the fingers is a rejection.
+fn points_between(
+    scene: &GraspScene,
+    local: &[Local],
+    own: u32,
+    c: f32,
+    width: f32,
+    depth: f32,
+    cfg: &GraspConfig,
+) -> std::result::Result<(OrientedPoints, OrientedPoints), Rejection> {
+    let g = &cfg.gripper;
     let pad_start = depth - robotiq::PAD_LENGTH as f32;
     let r2 = cfg.contact_radius * cfg.contact_radius;
     let mut collisions = 0usize;
     let mut inside = 0usize;
-    let mut on_line: Vec<(Vec3, Vec3)> = Vec::new();
-    let mut on_pads: Vec<(Vec3, Vec3)> = Vec::new();
+    let mut on_line: OrientedPoints = Vec::new();
+    let mut on_pads: OrientedPoints = Vec::new();
     for l in local {
         let q = Vec3::new(l.p.x, l.p.y - c, l.p.z);
         let i = l.index as usize;
@@ -141,33 +192,20 @@ pub(super) fn judge(
     if inside < cfg.min_points_between {
         return Err(Rejection::Empty);
     }
-    let to_grip = rotation.transpose();
-    let closing = rotation.y_axis;
-    let need =
-        |pair: &[(Vec3, Vec3); 2]| closure::required_friction(pair[0].0, to_grip * pair[0].1, pair[1].0, to_grip * pair[1].1);
-    // Where each point's tangent plane crosses the fingertip line: the surface the line meets.
-    let crossings: Vec<(Vec3, Vec3)> = on_line
+    Ok((on_line, on_pads))
+}
+
+/// Where each point's tangent plane crosses the fingertip line: the surface the line meets
+/// (points on the line, world normals).
+fn line_crossings(on_line: &[(Vec3, Vec3)], to_grip: &Mat3, depth: f32, width: f32) -> Vec<(Vec3, Vec3)> {
+    on_line
         .iter()
         .filter_map(|&(q, n)| {
-            let m = to_grip * n;
+            let m = *to_grip * n;
             let y = q.y - (m.x * (depth - q.x) - m.z * q.z) / m.y;
             (m.y.abs() >= MIN_LINE_COSINE && y.abs() <= 0.5 * width).then_some((Vec3::new(depth, y, 0.0), n))
         })
-        .collect();
-    let label = contact_pair(&crossings, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
-    let pads = contact_pair(&on_pads, cfg.contact_band, closing).ok_or(Rejection::NoContact)?;
-    let mu_label = need(&label).ok_or(Rejection::NoContact)?;
-    let mu_pads = need(&pads).ok_or(Rejection::NoContact)?;
-    let mu_min = closure::quantise_mu(mu_label, &cfg.mu_grid).ok_or(Rejection::NoForceClosure)?;
-    Ok(Judged {
-        shift_y: c,
-        width,
-        mu_required: mu_pads,
-        mu_min,
-        tip_distance: depth - pads[0].0.x.max(pads[1].0.x),
-        contacts: [label[0].0, label[1].0],
-        normals_world: [label[0].1, label[1].1],
-    })
+        .collect()
 }
 
 /// Judges one explicit candidate: grasp point `t` (world, m), gripper→world `rotation` (columns

@@ -163,30 +163,7 @@ pub fn predict_with_progress(
     let r_yz = g.max_width + 0.5 * cfg.width_margin + g.finger_width;
     let radius2 = x_reach * x_reach + r_yz * r_yz + 0.25 * g.height * g.height;
 
-    // (object, seed, outward normal) jobs, in a fixed order.
-    let mut reports = Vec::new();
-    let mut jobs = Vec::new();
-    for &id in &ids {
-        let idx = scene.object_indices(id);
-        let mut report = ObjectReport { object_id: id, points: idx.len(), ..Default::default() };
-        if idx.len() < cfg.min_object_points {
-            report.reason = Some(format!("only {} points (fewer than {})", idx.len(), cfg.min_object_points));
-        } else {
-            let pts: Vec<Vec3> = idx.iter().map(|&i| scene.points[i]).collect();
-            let centroid = pts.iter().copied().sum::<Vec3>() / pts.len() as f32;
-            let seeds = sampling::farthest_point_sampling(&pts, cfg.seeds_per_object);
-            report.seeds = seeds.len();
-            for s in seeds {
-                let i = idx[s];
-                let n = scene.normals[i];
-                let n_out = if n.dot(scene.points[i] - centroid) < 0.0 { -n } else { n };
-                if n_out.length_squared() > 0.5 {
-                    jobs.push((reports.len(), id, i, n_out));
-                }
-            }
-        }
-        reports.push(report);
-    }
+    let (mut reports, jobs) = seed_jobs(scene, &ids, cfg);
     start(jobs.len());
     let results: Vec<(usize, Vec<Candidate>, RejectionCounts, u64)> = jobs
         .par_iter()
@@ -215,6 +192,46 @@ pub fn predict_with_progress(
             select_executable(scene, cands, centroid, cfg)
         })
         .collect();
+    let grasps = kept_grasps(&mut reports, ranked);
+    let reason = grasps.is_empty().then(|| "no object got a feasible grasp".to_string());
+    Ok(GraspPrediction { grasps, objects: reports, reason })
+}
+
+/// A seed to sample grasps around: (report index, object id, seed point index, outward normal).
+type SeedJob = (usize, u32, usize, Vec3);
+
+/// One report per object (with the reason when its cloud is too small) and the (report, object,
+/// seed point, outward normal) jobs of its farthest-point seeds, in a fixed order.
+fn seed_jobs(scene: &GraspScene, ids: &[u32], cfg: &GraspConfig) -> (Vec<ObjectReport>, Vec<SeedJob>) {
+    let mut reports = Vec::new();
+    let mut jobs = Vec::new();
+    for &id in ids {
+        let idx = scene.object_indices(id);
+        let mut report = ObjectReport { object_id: id, points: idx.len(), ..Default::default() };
+        if idx.len() < cfg.min_object_points {
+            report.reason = Some(format!("only {} points (fewer than {})", idx.len(), cfg.min_object_points));
+        } else {
+            let pts: Vec<Vec3> = idx.iter().map(|&i| scene.points[i]).collect();
+            let centroid = pts.iter().copied().sum::<Vec3>() / pts.len() as f32;
+            let seeds = sampling::farthest_point_sampling(&pts, cfg.seeds_per_object);
+            report.seeds = seeds.len();
+            for s in seeds {
+                let i = idx[s];
+                let n = scene.normals[i];
+                let n_out = if n.dot(scene.points[i] - centroid) < 0.0 { -n } else { n };
+                if n_out.length_squared() > 0.5 {
+                    jobs.push((reports.len(), id, i, n_out));
+                }
+            }
+        }
+        reports.push(report);
+    }
+    (reports, jobs)
+}
+
+/// Records each object's kept grasps and approach collisions in its report (with the reason when
+/// it kept none); returns all kept grasps, object by object.
+fn kept_grasps(reports: &mut [ObjectReport], ranked: Vec<(Vec<Grasp>, u64)>) -> Vec<Grasp> {
     let mut grasps = Vec::new();
     for (report, (kept, blocked)) in reports.iter_mut().zip(ranked) {
         report.rejected.approach_collision += blocked;
@@ -228,6 +245,5 @@ pub fn predict_with_progress(
         }
         grasps.extend(kept);
     }
-    let reason = grasps.is_empty().then(|| "no object got a feasible grasp".to_string());
-    Ok(GraspPrediction { grasps, objects: reports, reason })
+    grasps
 }

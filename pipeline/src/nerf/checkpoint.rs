@@ -112,7 +112,35 @@ pub fn save(trainer: &Trainer, path: &Path) -> Result<()> {
 pub fn load(path: &Path) -> Result<Trainer> {
     let file = std::fs::read(path).map_err(|e| PipelineError::io(path, e))?;
     let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
-    let bytes = match file.get(..8) {
+    let bytes = checked_body(path, &file)?;
+    let (header, n) = read_header(path, bytes)?;
+    let model = NerfModel::new(header.config.clone(), header.bound, &header.cameras);
+    let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
+    let mut trainer = Trainer::from_parts(model, grid, header.step, header.train_views, header.cameras);
+    trainer.rays_per_step = header.rays_per_step.max(1);
+    let expected: Vec<(String, usize)> = tensors(&trainer).iter().map(|(n, d)| (n.clone(), d.len())).collect();
+    if expected != header.tensors {
+        return Err(bad(format!("tensor list {:?} does not match the configuration's {:?}", header.tensors, expected)));
+    }
+    read_tensors(path, bytes, 16 + n, &mut trainer)?;
+    let t = &mut trainer;
+    t.check_finite().map_err(|e| bad(e.to_string()))?;
+    // The bitfield as the last update (step 1, then every `update_interval`) left it.
+    let (cfg, dt, step) = (t.model.config.occupancy.clone(), t.model.step_size(), t.step);
+    let interval = cfg.update_interval.max(1);
+    let last = if step >= interval { step / interval * interval } else { step.min(1) };
+    t.grid.updates = step / interval + (step >= 1 && interval > 1) as u64;
+    if step > 0 {
+        t.grid.rethreshold(&cfg, dt, last);
+    }
+    Ok(trainer)
+}
+
+/// The checkpoint's bytes before the checksum, once the magic and (for the current layout) the
+/// checksum are verified.
+fn checked_body<'a>(path: &Path, file: &'a [u8]) -> Result<&'a [u8]> {
+    let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
+    match file.get(..8) {
         Some(m) if m == MAGIC && file.len() >= 24 => {
             let (body, tail) = file.split_at(file.len() - 8);
             let stored = u64::from_le_bytes(tail.try_into().map_err(|_| bad("checksum unreadable".into()))?);
@@ -122,11 +150,17 @@ pub fn load(path: &Path) -> Result<Trainer> {
                     "checksum mismatch (stored {stored:016x}, computed {actual:016x}): the checkpoint is corrupt or truncated; train it again"
                 )));
             }
-            body
+            Ok(body)
         }
-        Some(m) if m == MAGIC_V1 && file.len() >= 16 => &file[..],
-        _ => return Err(bad("not a glassgrasp NeRF checkpoint (magic GGNERF02 or GGNERF01 missing)".into())),
-    };
+        Some(m) if m == MAGIC_V1 && file.len() >= 16 => Ok(file),
+        _ => Err(bad("not a glassgrasp NeRF checkpoint (magic GGNERF02 or GGNERF01 missing)".into())),
+    }
+}
+
+/// The JSON header (with the defaults of checkpoints older than some fields, checked) and its
+/// length in bytes.
+fn read_header(path: &Path, bytes: &[u8]) -> Result<(Header, usize)> {
+    let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
     let n = u64::from_le_bytes(bytes[8..16].try_into().map_err(|_| bad("header length".into()))?) as usize;
     let json = bytes.get(16..16usize.saturating_add(n)).ok_or_else(|| bad(format!("header of {n} bytes is cut off")))?;
     let raw: serde_json::Value = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
@@ -143,15 +177,14 @@ pub fn load(path: &Path) -> Result<Trainer> {
         return Err(bad("header: `cameras` and `train_views` differ in length".into()));
     }
     header.config.validate().map_err(|e| bad(format!("header: {e}")))?;
-    let model = NerfModel::new(header.config.clone(), header.bound, &header.cameras);
-    let grid = OccupancyGrid::new(model.config.occupancy.resolution, model.bound);
-    let mut trainer = Trainer::from_parts(model, grid, header.step, header.train_views, header.cameras);
-    trainer.rays_per_step = header.rays_per_step.max(1);
-    let expected: Vec<(String, usize)> = tensors(&trainer).iter().map(|(n, d)| (n.clone(), d.len())).collect();
-    if expected != header.tensors {
-        return Err(bad(format!("tensor list {:?} does not match the configuration's {:?}", header.tensors, expected)));
-    }
-    let mut pos = 16 + n;
+    Ok((header, n))
+}
+
+/// Reads every tensor of `trainer` from `bytes` at `start`, in the file's order; the tensors
+/// must end the bytes exactly.
+fn read_tensors(path: &Path, bytes: &[u8], start: usize, t: &mut Trainer) -> Result<()> {
+    let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
+    let mut pos = start;
     let mut read = |name: &str, dst: &mut [f32]| -> Result<()> {
         let len = dst.len() * 4;
         let src = bytes.get(pos..pos + len).ok_or_else(|| bad(format!("tensor `{name}` is cut off")))?;
@@ -161,7 +194,6 @@ pub fn load(path: &Path) -> Result<Trainer> {
         pos += len;
         Ok(())
     };
-    let t = &mut trainer;
     read("encoding", &mut t.model.encoding.params)?;
     for l in t.model.density.layers.iter_mut() {
         read("density", &mut l.weights)?;
@@ -182,14 +214,5 @@ pub fn load(path: &Path) -> Result<Trainer> {
     if pos != bytes.len() {
         return Err(bad(format!("{} trailing bytes", bytes.len() - pos)));
     }
-    t.check_finite().map_err(|e| bad(e.to_string()))?;
-    // The bitfield as the last update (step 1, then every `update_interval`) left it.
-    let (cfg, dt, step) = (t.model.config.occupancy.clone(), t.model.step_size(), t.step);
-    let interval = cfg.update_interval.max(1);
-    let last = if step >= interval { step / interval * interval } else { step.min(1) };
-    t.grid.updates = step / interval + (step >= 1 && interval > 1) as u64;
-    if step > 0 {
-        t.grid.rethreshold(&cfg, dt, last);
-    }
-    Ok(trainer)
+    Ok(())
 }

@@ -206,96 +206,10 @@ pub fn render_rays(
     bg: Option<Vec3>,
     first_hit_weight: f32,
 ) -> Vec<RayRender> {
-    let model = field.model();
-    let dt = model.step_size();
-    let min_t = model.config.min_transmittance;
-    let max = model.config.max_samples_per_ray;
-    let round = 32usize;
     let mut out = vec![RayRender { color: Vec3::ZERO, depth: 0.0, opacity: 0.0, first_hit: None }; rays.len()];
     for (chunk_rays, chunk_out) in rays.chunks(8192).zip(out.chunks_mut(8192)) {
-        let bgs: Vec<Vec3> = match bg {
-            Some(c) => vec![c; chunk_rays.len()],
-            None if model.config.background == BackgroundMode::Learned => {
-                let dirs: Vec<[f32; 3]> = chunk_rays.iter().map(|r| r.dir.to_array()).collect();
-                field.background(&dirs).chunks(3).map(Vec3::from_slice).collect()
-            }
-            None => vec![Vec3::ZERO; chunk_rays.len()],
-        };
-        // Per ray: (t, transmittance, colour, depth sum, samples taken, first hit, done).
-        struct State {
-            t: f32,
-            t_end: f32,
-            trans: f32,
-            color: Vec3,
-            depth: f32,
-            taken: usize,
-            first: Option<f32>,
-            done: bool,
-        }
-        let mut states: Vec<State> = chunk_rays
-            .iter()
-            .map(|r| match model.bound.intersect(r.origin, r.dir) {
-                Some((a, b)) => State {
-                    t: a + 0.5 * dt,
-                    t_end: b,
-                    trans: 1.0,
-                    color: Vec3::ZERO,
-                    depth: 0.0,
-                    taken: 0,
-                    first: None,
-                    done: false,
-                },
-                None => {
-                    State { t: 0.0, t_end: 0.0, trans: 1.0, color: Vec3::ZERO, depth: 0.0, taken: 0, first: None, done: true }
-                }
-            })
-            .collect();
-        loop {
-            let active: Vec<usize> = (0..states.len()).filter(|&i| !states[i].done).collect();
-            if active.is_empty() {
-                break;
-            }
-            let marched: Vec<(Vec<f32>, f32)> = active
-                .par_iter()
-                .map(|&i| {
-                    let s = &states[i];
-                    let mut ts = Vec::with_capacity(round);
-                    let t = march(&chunk_rays[i], grid, s.t, s.t_end, dt, round.min(max - s.taken), &mut ts);
-                    (ts, t)
-                })
-                .collect();
-            let mut points = Vec::new();
-            let mut dirs = Vec::new();
-            for (&i, (ts, _)) in active.iter().zip(&marched) {
-                let r = &chunk_rays[i];
-                for &t in ts {
-                    points.push(r.origin + t * r.dir);
-                    dirs.push(r.dir.to_array());
-                }
-            }
-            let (sigma, rgb) = field.radiance(&points, &dirs);
-            let mut k = 0;
-            for (&i, (ts, t_next)) in active.iter().zip(&marched) {
-                let s = &mut states[i];
-                for &t in ts {
-                    if s.trans >= min_t {
-                        let alpha = 1.0 - (-sigma[k] * dt).exp();
-                        let w = s.trans * alpha;
-                        if s.first.is_none() && w > first_hit_weight {
-                            s.first = Some(t);
-                        }
-                        let c = &rgb[3 * k..3 * k + 3];
-                        s.color += w * Vec3::new(c[0], c[1], c[2]);
-                        s.depth += w * t;
-                        s.trans *= 1.0 - alpha;
-                    }
-                    k += 1;
-                }
-                s.taken += ts.len();
-                s.t = *t_next;
-                s.done = s.trans < min_t || s.t >= s.t_end || s.taken >= max || ts.is_empty();
-            }
-        }
+        let bgs = chunk_backgrounds(field, chunk_rays, bg);
+        let states = march_chunk(field, grid, chunk_rays, first_hit_weight);
         for ((o, s), bg) in chunk_out.iter_mut().zip(&states).zip(&bgs) {
             let opacity = 1.0 - s.trans;
             *o = RayRender {
@@ -307,6 +221,106 @@ pub fn render_rays(
         }
     }
     out
+}
+
+/// The colour behind the bound along each ray of a chunk: `bg`, or without it the learned
+/// background (black for a model trained with a random one).
+fn chunk_backgrounds(field: &dyn RadianceField, chunk_rays: &[Ray], bg: Option<Vec3>) -> Vec<Vec3> {
+    match bg {
+        Some(c) => vec![c; chunk_rays.len()],
+        None if field.model().config.background == BackgroundMode::Learned => {
+            let dirs: Vec<[f32; 3]> = chunk_rays.iter().map(|r| r.dir.to_array()).collect();
+            field.background(&dirs).chunks(3).map(Vec3::from_slice).collect()
+        }
+        None => vec![Vec3::ZERO; chunk_rays.len()],
+    }
+}
+
+/// Per ray of an inference render: (t, transmittance, colour, depth sum, samples taken, first hit, done).
+struct MarchState {
+    t: f32,
+    t_end: f32,
+    trans: f32,
+    color: Vec3,
+    depth: f32,
+    taken: usize,
+    first: Option<f32>,
+    done: bool,
+}
+
+/// Marches and composites a chunk of rays, `round` occupied samples per active ray at a time,
+/// until each one terminates; returns their final states.
+fn march_chunk(field: &dyn RadianceField, grid: &OccupancyGrid, chunk_rays: &[Ray], first_hit_weight: f32) -> Vec<MarchState> {
+    let model = field.model();
+    let dt = model.step_size();
+    let min_t = model.config.min_transmittance;
+    let max = model.config.max_samples_per_ray;
+    let round = 32usize;
+    let mut states: Vec<MarchState> = chunk_rays
+        .iter()
+        .map(|r| match model.bound.intersect(r.origin, r.dir) {
+            Some((a, b)) => MarchState {
+                t: a + 0.5 * dt,
+                t_end: b,
+                trans: 1.0,
+                color: Vec3::ZERO,
+                depth: 0.0,
+                taken: 0,
+                first: None,
+                done: false,
+            },
+            None => {
+                MarchState { t: 0.0, t_end: 0.0, trans: 1.0, color: Vec3::ZERO, depth: 0.0, taken: 0, first: None, done: true }
+            }
+        })
+        .collect();
+    loop {
+        let active: Vec<usize> = (0..states.len()).filter(|&i| !states[i].done).collect();
+        if active.is_empty() {
+            break;
+        }
+        let marched: Vec<(Vec<f32>, f32)> = active
+            .par_iter()
+            .map(|&i| {
+                let s = &states[i];
+                let mut ts = Vec::with_capacity(round);
+                let t = march(&chunk_rays[i], grid, s.t, s.t_end, dt, round.min(max - s.taken), &mut ts);
+                (ts, t)
+            })
+            .collect();
+        let mut points = Vec::new();
+        let mut dirs = Vec::new();
+        for (&i, (ts, _)) in active.iter().zip(&marched) {
+            let r = &chunk_rays[i];
+            for &t in ts {
+                points.push(r.origin + t * r.dir);
+                dirs.push(r.dir.to_array());
+            }
+        }
+        let (sigma, rgb) = field.radiance(&points, &dirs);
+        let mut k = 0;
+        for (&i, (ts, t_next)) in active.iter().zip(&marched) {
+            let s = &mut states[i];
+            for &t in ts {
+                if s.trans >= min_t {
+                    let alpha = 1.0 - (-sigma[k] * dt).exp();
+                    let w = s.trans * alpha;
+                    if s.first.is_none() && w > first_hit_weight {
+                        s.first = Some(t);
+                    }
+                    let c = &rgb[3 * k..3 * k + 3];
+                    s.color += w * Vec3::new(c[0], c[1], c[2]);
+                    s.depth += w * t;
+                    s.trans *= 1.0 - alpha;
+                }
+                k += 1;
+            }
+            s.taken += ts.len();
+            s.t = *t_next;
+            s.done = s.trans < min_t || s.t >= s.t_end || s.taken >= max || ts.is_empty();
+        }
+    }
+    states
 }
 
 /// A rendered image: colour (display space, [0, 1]) and expected z-depth (m along the optical

@@ -208,21 +208,78 @@ impl Trainer {
 
         // Rays across all training views, uniformly over their pixels.
         let t = Instant::now();
-        let sizes: Vec<u64> = self.train_views.iter().map(|&v| data.views[v].rgba.len() as u64).collect();
-        let total: u64 = sizes.iter().sum();
         let n_rays = self.rays_per_step;
         let dt = self.model.step_size();
         let bound = self.model.bound;
-        let max = cfg.max_samples_per_ray;
-        struct TrainRay {
-            ray: Ray,
-            target: Vec3,
-            bg: Vec3,
-            learned_bg: bool,
-            ts: Vec<f32>,
-            t_far: f32,
+        let rays = self.draw_rays(data, &cfg, step, dt);
+        let buf = &mut self.buffers;
+        let offsets = buf.gather_samples(&rays);
+        let n_samples = *offsets.last().unwrap_or(&0);
+        stats.t_march = t.elapsed().as_secs_f64();
+
+        // Network forward.
+        buf.samples.t_encoding = 0.0;
+        buf.samples.t_mlp = 0.0;
+        if n_samples > 0 {
+            self.model.forward(&buf.points, &buf.dirs, &mut buf.samples);
         }
-        let rays: Vec<TrainRay> = (0..n_rays)
+
+        // Learned background along every ray (used where `learned_bg`).
+        let ray_dirs: Vec<[f32; 3]> = rays.iter().map(|r| r.ray.dir.to_array()).collect();
+        self.model.background_forward(&ray_dirs, &mut buf.background);
+
+        // Composite and its gradient, per ray.
+        let t = Instant::now();
+        let per_ray = ray_gradients(&rays, &offsets, &buf.samples, &buf.background, &cfg, dt, bound);
+        let (dbg, sq, dist) = buf.gather_gradients(&per_ray, n_rays);
+        stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
+        stats.distortion = (dist / n_rays as f64) as f32;
+        stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
+        stats.t_composite = t.elapsed().as_secs_f64();
+        if let Some(e) = non_finite_loss(&stats) {
+            stats.seconds = t_start.elapsed().as_secs_f64();
+            return (stats, Some(e));
+        }
+
+        // Backward and Adam.
+        // Zero on the first step; Adam leaves every gradient it consumes at zero (the NeRF's
+        // layers have no biases), so no clear is needed between steps.
+        let mut grads = self.grads.take().unwrap_or_else(|| self.model.zero_grad());
+        debug_assert!(grads.density.iter().chain(&grads.color).chain(&grads.background).all(|g| g.bias.is_empty()));
+        if n_samples > 0 {
+            self.model.backward(&mut buf.samples, &buf.dsigma, &buf.drgb, &mut grads);
+        }
+        self.model.background_backward(&mut buf.background, &dbg, &mut grads.background);
+        if let Some(e) = non_finite_gradient(&grads, step) {
+            // `grads` is dropped here (Adam did not consume it): the next step starts from zeros.
+            stats.seconds = t_start.elapsed().as_secs_f64();
+            return (stats, Some(e));
+        }
+        let t = Instant::now();
+        self.apply_adam(&cfg, step, &mut grads);
+        self.grads = Some(grads);
+        stats.t_adam = t.elapsed().as_secs_f64();
+        stats.t_encoding = self.buffers.samples.t_encoding;
+        stats.t_mlp = self.buffers.samples.t_mlp;
+
+        // Adapt the batch to the sample target.
+        stats.rays = n_rays;
+        stats.samples = n_samples;
+        self.adapt_batch(&cfg, n_samples, n_rays);
+        stats.seconds = t_start.elapsed().as_secs_f64();
+        (stats, None)
+    }
+
+    /// Draws this step's rays uniformly over the pixels of all training views, with their targets
+    /// in front of a random background, and marches them through the occupancy grid.
+    fn draw_rays(&self, data: &Dataset, cfg: &NerfConfig, step: u64, dt: f32) -> Vec<TrainRay> {
+        let seed = cfg.seed;
+        let sizes: Vec<u64> = self.train_views.iter().map(|&v| data.views[v].rgba.len() as u64).collect();
+        let total: u64 = sizes.iter().sum();
+        let n_rays = self.rays_per_step;
+        let bound = self.model.bound;
+        let max = cfg.max_samples_per_ray;
+        (0..n_rays)
             .into_par_iter()
             .map(|r| {
                 let u = |d: u64| scenes::rng::uniform(seed, &[0x7a1, step, r as u64, d]);
@@ -248,119 +305,19 @@ impl Trainer {
                 }
                 TrainRay { ray, target, bg, learned_bg, ts, t_far }
             })
-            .collect();
-        let mut offsets = Vec::with_capacity(rays.len() + 1);
-        offsets.push(0usize);
-        for r in &rays {
-            offsets.push(offsets.last().copied().unwrap_or(0) + r.ts.len());
-        }
-        let n_samples = *offsets.last().unwrap_or(&0);
-        let buf = &mut self.buffers;
-        buf.points.clear();
-        buf.dirs.clear();
-        buf.points.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|&t| r.ray.origin + t * r.ray.dir)));
-        buf.dirs.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|_| r.ray.dir.to_array())));
-        stats.t_march = t.elapsed().as_secs_f64();
+            .collect()
+    }
 
-        // Network forward.
-        let cache = &mut buf.samples;
-        cache.t_encoding = 0.0;
-        cache.t_mlp = 0.0;
-        if n_samples > 0 {
-            self.model.forward(&buf.points, &buf.dirs, cache);
-        }
+    /// Sets the next step's ray count so that its samples come near the target, from this step's
+    /// samples per ray.
+    fn adapt_batch(&mut self, cfg: &NerfConfig, n_samples: usize, n_rays: usize) {
+        let per_ray = (n_samples as f64 / n_rays.max(1) as f64).max(1.0);
+        let want = (cfg.target_samples_per_step as f64 / per_ray) as usize;
+        self.rays_per_step = want.clamp(64, cfg.max_rays_per_step.max(64));
+    }
 
-        // Learned background along every ray (used where `learned_bg`).
-        let bg_cache = &mut buf.background;
-        let ray_dirs: Vec<[f32; 3]> = rays.iter().map(|r| r.ray.dir.to_array()).collect();
-        self.model.background_forward(&ray_dirs, bg_cache);
-
-        // Composite and its gradient, per ray.
-        let t = Instant::now();
-        let (rgb, _) = cache.color.output[..3 * n_samples].as_chunks::<3>();
-        let scale = 2.0 / (3.0 * n_rays as f32);
-        let (diagonal, lambda) = (bound.diagonal(), cfg.distortion_weight / n_rays as f32);
-        /// One ray's losses and gradients w.r.t. its samples' σ and colours and its background.
-        struct RayGrad {
-            sq_err: f32,
-            distortion: f32,
-            dsigma: Vec<f32>,
-            drgb: Vec<[f32; 3]>,
-            dbg: Vec3,
-        }
-        let per_ray: Vec<RayGrad> = rays
-            .par_iter()
-            .enumerate()
-            .map(|(i, r)| {
-                let (a, b) = (offsets[i], offsets[i + 1]);
-                let bg = if r.learned_bg { Vec3::from_slice(&bg_cache.output[3 * i..3 * i + 3]) } else { r.bg };
-                let res = composite(&cache.sigma[a..b], &rgb[a..b], &r.ts, dt, bg, cfg.min_transmittance);
-                let err = res.color - r.target;
-                let derr = cfg.loss.half_gradient(err) * scale;
-                let mut ds = vec![0.0; b - a];
-                let mut dc = vec![[0.0; 3]; b - a];
-                composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, derr, &mut ds, &mut dc);
-                let distortion = if lambda > 0.0 {
-                    distortion_backward(&cache.sigma[a..b], &r.ts, r.t_far, dt, diagonal, res.used, lambda, &mut ds)
-                } else {
-                    0.0
-                };
-                let dbg = if r.learned_bg { derr * res.transmittance } else { Vec3::ZERO };
-                RayGrad { sq_err: err.length_squared(), distortion, dsigma: ds, drgb: dc, dbg }
-            })
-            .collect();
-        buf.dsigma.clear();
-        buf.drgb.clear();
-        buf.dsigma.par_extend(per_ray.par_iter().flat_map_iter(|g| g.dsigma.iter().copied()));
-        buf.drgb.par_extend(per_ray.par_iter().flat_map_iter(|g| g.drgb.iter().flatten().copied()));
-        let mut dbg = Vec::with_capacity(n_rays * 3);
-        let (mut sq, mut dist) = (0.0f64, 0.0f64);
-        for g in &per_ray {
-            sq += g.sq_err as f64;
-            dist += g.distortion as f64;
-            dbg.extend_from_slice(&g.dbg.to_array());
-        }
-        stats.loss = (sq / (3.0 * n_rays as f64)) as f32;
-        stats.distortion = (dist / n_rays as f64) as f32;
-        stats.psnr = -10.0 * stats.loss.max(1e-10).log10();
-        stats.t_composite = t.elapsed().as_secs_f64();
-        if !(stats.loss.is_finite() && stats.distortion.is_finite()) {
-            stats.seconds = t_start.elapsed().as_secs_f64();
-            let e = PipelineError::invalid(
-                format!("training step {step}"),
-                format!(
-                    "loss {} (distortion {}) is not finite; the step was not applied (a NaN pixel in the data, or a diverged model)",
-                    stats.loss, stats.distortion
-                ),
-            );
-            return (stats, Some(e));
-        }
-
-        // Backward and Adam.
-        // Zero on the first step; Adam leaves every gradient it consumes at zero (the NeRF's
-        // layers have no biases), so no clear is needed between steps.
-        let mut grads = self.grads.take().unwrap_or_else(|| self.model.zero_grad());
-        debug_assert!(grads.density.iter().chain(&grads.color).chain(&grads.background).all(|g| g.bias.is_empty()));
-        if n_samples > 0 {
-            self.model.backward(cache, &buf.dsigma, &buf.drgb, &mut grads);
-        }
-        self.model.background_backward(bg_cache, &dbg, &mut grads.background);
-        {
-            let mut named: Vec<(String, &[f32])> = vec![("encoding".into(), &grads.encoding)];
-            for (part, layers) in [("density", &grads.density), ("color", &grads.color), ("background", &grads.background)] {
-                named.extend(layers.iter().enumerate().map(|(i, g)| (format!("{part}.{i}.w"), g.weights.as_slice())));
-            }
-            if let Some((name, i, v)) = first_non_finite(named.iter().map(|(n, t)| (n.as_str(), *t))) {
-                let e = PipelineError::invalid(
-                    format!("training step {step}"),
-                    format!("the gradient of `{name}`[{i}] is {v}; the step was not applied"),
-                );
-                // `grads` is dropped here (Adam did not consume it): the next step starts from zeros.
-                stats.seconds = t_start.elapsed().as_secs_f64();
-                return (stats, Some(e));
-            }
-        }
-        let t = Instant::now();
+    /// Adam on every parameter tensor with its gradient (which Adam leaves at zero).
+    fn apply_adam(&mut self, cfg: &NerfConfig, step: u64, grads: &mut NerfGrads) {
         let adam = &cfg.adam;
         adam.update(step, &mut self.model.encoding.params, &mut grads.encoding, &mut self.adam_encoding, 0.0, true);
         for ((layer, g), s) in self.model.density.layers.iter_mut().zip(&mut grads.density).zip(&mut self.adam_density) {
@@ -372,20 +329,124 @@ impl Trainer {
         for ((layer, g), s) in self.model.background.layers.iter_mut().zip(&mut grads.background).zip(&mut self.adam_background) {
             adam.update(step, &mut layer.weights, &mut g.weights, s, cfg.mlp_l2, false);
         }
-        self.grads = Some(grads);
-        stats.t_adam = t.elapsed().as_secs_f64();
-        stats.t_encoding = cache.t_encoding;
-        stats.t_mlp = cache.t_mlp;
-
-        // Adapt the batch to the sample target.
-        stats.rays = n_rays;
-        stats.samples = n_samples;
-        let per_ray = (n_samples as f64 / n_rays.max(1) as f64).max(1.0);
-        let want = (cfg.target_samples_per_step as f64 / per_ray) as usize;
-        self.rays_per_step = want.clamp(64, cfg.max_rays_per_step.max(64));
-        stats.seconds = t_start.elapsed().as_secs_f64();
-        (stats, None)
     }
+}
+
+/// One training ray: its target colour in front of its random background, and its samples.
+struct TrainRay {
+    ray: Ray,
+    target: Vec3,
+    bg: Vec3,
+    learned_bg: bool,
+    ts: Vec<f32>,
+    t_far: f32,
+}
+
+/// One ray's losses and gradients w.r.t. its samples' σ and colours and its background.
+struct RayGrad {
+    sq_err: f32,
+    distortion: f32,
+    dsigma: Vec<f32>,
+    drgb: Vec<[f32; 3]>,
+    dbg: Vec3,
+}
+
+impl StepBuffers {
+    /// Fills the sample points and directions of `rays`; returns each ray's first sample index
+    /// (and the total last).
+    fn gather_samples(&mut self, rays: &[TrainRay]) -> Vec<usize> {
+        let mut offsets = Vec::with_capacity(rays.len() + 1);
+        offsets.push(0usize);
+        for r in rays {
+            offsets.push(offsets.last().copied().unwrap_or(0) + r.ts.len());
+        }
+        self.points.clear();
+        self.dirs.clear();
+        self.points.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|&t| r.ray.origin + t * r.ray.dir)));
+        self.dirs.par_extend(rays.par_iter().flat_map_iter(|r| r.ts.iter().map(|_| r.ray.dir.to_array())));
+        offsets
+    }
+
+    /// Fills the per-sample σ and colour gradients of `per_ray`; returns the background gradients
+    /// and the batch's summed squared error and distortion.
+    fn gather_gradients(&mut self, per_ray: &[RayGrad], n_rays: usize) -> (Vec<f32>, f64, f64) {
+        self.dsigma.clear();
+        self.drgb.clear();
+        self.dsigma.par_extend(per_ray.par_iter().flat_map_iter(|g| g.dsigma.iter().copied()));
+        self.drgb.par_extend(per_ray.par_iter().flat_map_iter(|g| g.drgb.iter().flatten().copied()));
+        let mut dbg = Vec::with_capacity(n_rays * 3);
+        let (mut sq, mut dist) = (0.0f64, 0.0f64);
+        for g in per_ray {
+            sq += g.sq_err as f64;
+            dist += g.distortion as f64;
+            dbg.extend_from_slice(&g.dbg.to_array());
+        }
+        (dbg, sq, dist)
+    }
+}
+
+/// Composites every ray over its samples and backpropagates its colour and distortion losses.
+fn ray_gradients(
+    rays: &[TrainRay],
+    offsets: &[usize],
+    cache: &SampleCache,
+    bg_cache: &crate::nn::MlpCache,
+    cfg: &NerfConfig,
+    dt: f32,
+    bound: Aabb,
+) -> Vec<RayGrad> {
+    let n_samples = *offsets.last().unwrap_or(&0);
+    let n_rays = rays.len();
+    let (rgb, _) = cache.color.output[..3 * n_samples].as_chunks::<3>();
+    let scale = 2.0 / (3.0 * n_rays as f32);
+    let (diagonal, lambda) = (bound.diagonal(), cfg.distortion_weight / n_rays as f32);
+    rays.par_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let (a, b) = (offsets[i], offsets[i + 1]);
+            let bg = if r.learned_bg { Vec3::from_slice(&bg_cache.output[3 * i..3 * i + 3]) } else { r.bg };
+            let res = composite(&cache.sigma[a..b], &rgb[a..b], &r.ts, dt, bg, cfg.min_transmittance);
+            let err = res.color - r.target;
+            let derr = cfg.loss.half_gradient(err) * scale;
+            let mut ds = vec![0.0; b - a];
+            let mut dc = vec![[0.0; 3]; b - a];
+            composite_backward(&cache.sigma[a..b], &rgb[a..b], dt, &res, derr, &mut ds, &mut dc);
+            let distortion = if lambda > 0.0 {
+                distortion_backward(&cache.sigma[a..b], &r.ts, r.t_far, dt, diagonal, res.used, lambda, &mut ds)
+            } else {
+                0.0
+            };
+            let dbg = if r.learned_bg { derr * res.transmittance } else { Vec3::ZERO };
+            RayGrad { sq_err: err.length_squared(), distortion, dsigma: ds, drgb: dc, dbg }
+        })
+        .collect()
+}
+
+/// The error of a step whose batch loss or distortion (in `stats`) is not finite, if it is not.
+fn non_finite_loss(stats: &StepStats) -> Option<PipelineError> {
+    if stats.loss.is_finite() && stats.distortion.is_finite() {
+        return None;
+    }
+    Some(PipelineError::invalid(
+        format!("training step {}", stats.step),
+        format!(
+            "loss {} (distortion {}) is not finite; the step was not applied (a NaN pixel in the data, or a diverged model)",
+            stats.loss, stats.distortion
+        ),
+    ))
+}
+
+/// The error naming the first non-finite gradient entry of `grads`, if any.
+fn non_finite_gradient(grads: &NerfGrads, step: u64) -> Option<PipelineError> {
+    let mut named: Vec<(String, &[f32])> = vec![("encoding".into(), &grads.encoding)];
+    for (part, layers) in [("density", &grads.density), ("color", &grads.color), ("background", &grads.background)] {
+        named.extend(layers.iter().enumerate().map(|(i, g)| (format!("{part}.{i}.w"), g.weights.as_slice())));
+    }
+    let (name, i, v) = first_non_finite(named.iter().map(|(n, t)| (n.as_str(), *t)))?;
+    Some(PipelineError::invalid(
+        format!("training step {step}"),
+        format!("the gradient of `{name}`[{i}] is {v}; the step was not applied"),
+    ))
 }
 
 /// Where a NeRF trains: `auto` takes a real GPU through wgpu where there is one and the CPU

@@ -223,8 +223,33 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
         return Err(PipelineError::TooFewPoints { what: format!("pose of segment {}", segment.id), have: fp.len(), need });
     }
     let bins = config.angular_bins.max(12);
+    let ring = fit_ring(segment, bins, config)?;
+    let (class, yaw, period, protrusion_points) = classify(fp, &ring, bins, config);
+    let height = trimmed_height(segment, config)?;
+    let position = plane.from_footprint(ring.centre);
+    let desk_rot = plane.cloud_from_desk.rotation;
+    let rotation = (desk_rot * Quat::from_rotation_z(yaw.unwrap_or(0.0))).normalize();
+    Ok(ObjectPose {
+        segment: segment.id,
+        class,
+        ring,
+        position,
+        up: plane.normal,
+        height,
+        yaw,
+        yaw_period: period,
+        protrusion_points,
+        cloud_from_object: Pose { rotation, translation: position },
+        h_std: config.h_std,
+        alpha: config.h_std / height,
+    })
+}
+
+/// The ring of the footprint: a provisional centre, then contour sampling and robust fits around
+/// the updated centre until it settles.
+fn fit_ring(segment: &Segment, bins: usize, config: &PoseConfig) -> Result<Circle> {
+    let fp = &segment.footprint;
     let no_ring = || PipelineError::TooFewPoints { what: format!("ring fit of segment {}", segment.id), have: fp.len(), need: 3 };
-    // Provisional centre, then contour sampling and robust fits around the updated centre.
     let mut ring = fit_kasa(fp).ok_or_else(no_ring)?;
     for _ in 0..4 {
         let samples = contour(fp, ring.centre, bins, config.contour_quantile);
@@ -236,7 +261,43 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
             break;
         }
     }
-    // Protrusion points and their angular clusters.
+    Ok(ring)
+}
+
+/// The symmetry class, yaw, yaw period and key-region point count of a footprint about its ring.
+fn classify(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> (SymmetryClass, Option<f32>, f32, usize) {
+    let (protrusion, cluster_of, clusters) = protrusion_clusters(fp, ring, bins, config);
+    let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
+    let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
+    let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
+    if ring_ok && big.len() == 1 {
+        let pts: Vec<Vec2> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, p)| *p - ring.centre).collect();
+        (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
+    } else if big.len() != 1 {
+        match strongest_harmonic(fp, ring, bins, config) {
+            Some((amp, n, phase)) if n >= 3 && amp >= config.polygon_min_amplitude => {
+                let period = TAU / n as f32;
+                (SymmetryClass::Prismatic { sides: n }, Some(wrap(phase, period)), period, 0)
+            }
+            Some((amp, _, _)) if amp < config.polygon_min_amplitude && ring_ok && big.is_empty() => {
+                (SymmetryClass::Revolute, None, 0.0, 0)
+            }
+            None if ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
+            _ => (SymmetryClass::Irregular, None, 0.0, 0),
+        }
+    } else {
+        (SymmetryClass::Irregular, None, 0.0, 0)
+    }
+}
+
+/// The footprint points outside the ring (with their sector), each sector's cluster (runs of
+/// occupied sectors on the circle; `usize::MAX` where none) and each cluster's point count.
+fn protrusion_clusters(
+    fp: &[Vec2],
+    ring: &Circle,
+    bins: usize,
+    config: &PoseConfig,
+) -> (Vec<(usize, Vec2)>, Vec<usize>, Vec<usize>) {
     let margin = config.protrusion_margin.max(3.0 * ring.rms);
     let protrusion: Vec<(usize, Vec2)> = fp
         .iter()
@@ -272,69 +333,54 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
         cluster_of = vec![0; bins];
         clusters.push(protrusion.len());
     }
-    let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
-    let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
-    let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
-    let mut class = SymmetryClass::Irregular;
-    let mut yaw = None;
-    let mut period = 0.0;
-    let mut protrusion_points = 0;
-    if ring_ok && big.len() == 1 {
-        // Key region: PCA of the protrusion about the ring centre; sign away from the body.
-        let pts: Vec<Vec2> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, p)| *p - ring.centre).collect();
-        let (mut sxx, mut sxy, mut syy) = (0.0f64, 0.0f64, 0.0f64);
-        let mut sum = Vec2::ZERO;
-        for d in &pts {
-            sxx += (d.x * d.x) as f64;
-            sxy += (d.x * d.y) as f64;
-            syy += (d.y * d.y) as f64;
-            sum += *d;
-        }
-        let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy) as f32;
-        let mut dir = Vec2::from_angle(theta);
-        if dir.dot(sum) < 0.0 {
-            dir = -dir;
-        }
-        class = SymmetryClass::KeyRegion;
-        yaw = Some(wrap(dir.y.atan2(dir.x), TAU));
-        period = TAU;
-        protrusion_points = pts.len();
-    } else if big.len() != 1 {
-        // Polygon test on the contour's radius profile: the strongest n-fold harmonic.
-        let profile = contour(fp, ring.centre, bins, config.contour_quantile);
-        let mut best: Option<(f32, u32, f32)> = None;
-        if profile.len() >= bins / 2 {
-            let mean_r = profile.iter().map(|s| s.2).sum::<f32>() / profile.len() as f32;
-            // n = 2 is included so that an elongated footprint (a box) is not taken for a polygon.
-            for n in 2..=config.max_sides.max(3) {
-                let (mut c, mut s) = (0.0f32, 0.0f32);
-                for (b, _, r) in &profile {
-                    let th = (*b as f32 + 0.5) / bins as f32 * TAU;
-                    c += (r - mean_r) * (n as f32 * th).cos();
-                    s += (r - mean_r) * (n as f32 * th).sin();
-                }
-                let amp = 2.0 * (c * c + s * s).sqrt() / profile.len() as f32 / mean_r;
-                if best.is_none_or(|(a, _, _)| amp > a) {
-                    best = Some((amp, n, s.atan2(c) / n as f32));
-                }
-            }
-        }
-        match best {
-            Some((amp, n, phase)) if n >= 3 && amp >= config.polygon_min_amplitude => {
-                class = SymmetryClass::Prismatic { sides: n };
-                period = TAU / n as f32;
-                yaw = Some(wrap(phase, period));
-            }
-            Some((amp, _, _)) if amp < config.polygon_min_amplitude && ring_ok && big.is_empty() => {
-                class = SymmetryClass::Revolute
-            }
-            None if ring_ok && big.is_empty() => class = SymmetryClass::Revolute,
-            _ => {}
-        }
-    } else {
-        class = SymmetryClass::Irregular;
+    (protrusion, cluster_of, clusters)
+}
+
+/// Key region: the yaw of the PCA axis of the protrusion points (relative to the ring centre),
+/// signed away from the body.
+fn key_region_yaw(pts: &[Vec2]) -> f32 {
+    let (mut sxx, mut sxy, mut syy) = (0.0f64, 0.0f64, 0.0f64);
+    let mut sum = Vec2::ZERO;
+    for d in pts {
+        sxx += (d.x * d.x) as f64;
+        sxy += (d.x * d.y) as f64;
+        syy += (d.y * d.y) as f64;
+        sum += *d;
     }
-    // Height d_max, trimmed of the highest stray points.
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy) as f32;
+    let mut dir = Vec2::from_angle(theta);
+    if dir.dot(sum) < 0.0 {
+        dir = -dir;
+    }
+    wrap(dir.y.atan2(dir.x), TAU)
+}
+
+/// Polygon test on the contour's radius profile: the strongest n-fold harmonic as (relative
+/// amplitude, n, phase), or `None` when the contour covers under half the sectors.
+fn strongest_harmonic(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> Option<(f32, u32, f32)> {
+    let profile = contour(fp, ring.centre, bins, config.contour_quantile);
+    let mut best: Option<(f32, u32, f32)> = None;
+    if profile.len() >= bins / 2 {
+        let mean_r = profile.iter().map(|s| s.2).sum::<f32>() / profile.len() as f32;
+        // n = 2 is included so that an elongated footprint (a box) is not taken for a polygon.
+        for n in 2..=config.max_sides.max(3) {
+            let (mut c, mut s) = (0.0f32, 0.0f32);
+            for (b, _, r) in &profile {
+                let th = (*b as f32 + 0.5) / bins as f32 * TAU;
+                c += (r - mean_r) * (n as f32 * th).cos();
+                s += (r - mean_r) * (n as f32 * th).sin();
+            }
+            let amp = 2.0 * (c * c + s * s).sqrt() / profile.len() as f32 / mean_r;
+            if best.is_none_or(|(a, _, _)| amp > a) {
+                best = Some((amp, n, s.atan2(c) / n as f32));
+            }
+        }
+    }
+    best
+}
+
+/// Height d_max, trimmed of the highest stray points; an error when it is not above the desk.
+fn trimmed_height(segment: &Segment, config: &PoseConfig) -> Result<f32> {
     let mut h = segment.heights.clone();
     h.sort_by(f32::total_cmp);
     let drop = ((h.len() as f32 * config.height_trim).floor() as usize).min(h.len() - 1);
@@ -345,23 +391,7 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
             format!("height d_max = {height} m is not above the desk"),
         ));
     }
-    let position = plane.from_footprint(ring.centre);
-    let desk_rot = plane.cloud_from_desk.rotation;
-    let rotation = (desk_rot * Quat::from_rotation_z(yaw.unwrap_or(0.0))).normalize();
-    Ok(ObjectPose {
-        segment: segment.id,
-        class,
-        ring,
-        position,
-        up: plane.normal,
-        height,
-        yaw,
-        yaw_period: period,
-        protrusion_points,
-        cloud_from_object: Pose { rotation, translation: position },
-        h_std: config.h_std,
-        alpha: config.h_std / height,
-    })
+    Ok(height)
 }
 
 /// Smallest absolute difference between two angles modulo `period`, radians.

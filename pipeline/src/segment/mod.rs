@@ -38,6 +38,7 @@ use crate::cloud::{NeighbourIndex, NormalOrientation, PointCloud, estimate_norma
 use crate::error::{PipelineError, Result};
 use glam::Vec2;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 use std::time::Instant;
 
 /// Parameters of the segmentation (lengths in m, angles in degrees).
@@ -206,6 +207,69 @@ pub struct StageTimings {
 /// on an empty cloud, a non-finite point, or a cloud without a plane; a desk with nothing on it
 /// gives a segmentation with no segments.
 pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segmentation> {
+    check_input(cloud, config)?;
+    let mut timings = StageTimings::default();
+    let mut clock = Instant::now();
+    let mut lap = || {
+        let s = clock.elapsed().as_secs_f64();
+        clock = Instant::now();
+        s
+    };
+    let plane = fit_desk_plane(&cloud.points, &config.plane)?;
+    timings.plane = lap();
+    let (desk_indices, candidates) = split_by_height(cloud, &plane, config);
+    let mut out = Segmentation { plane, segments: Vec::new(), desk_indices, unassigned_points: 0, dropped: Vec::new(), timings };
+    if candidates.len() < 3.max(config.k / 2) {
+        out.unassigned_points = cloud.len() - out.desk_indices.len();
+        out.timings.merge = lap();
+        return Ok(out);
+    }
+    // Bases (between the desk band and `base_height`) join after the growth.
+    let (candidates, bases): (Vec<usize>, Vec<usize>) =
+        candidates.into_iter().partition(|&i| plane.height(cloud.points[i]) > config.base_height);
+    if candidates.len() < 3.max(config.k / 2) {
+        out.unassigned_points = cloud.len() - out.desk_indices.len();
+        out.timings.merge = lap();
+        return Ok(out);
+    }
+    let mut sub = cloud.select(&candidates);
+    let curvature = estimate_normals(&mut sub, config.k, NormalOrientation::Propagate { up: plane.normal })?;
+    out.timings.normals = lap();
+    let index = NeighbourIndex::build(&sub.points)?;
+    let graph = knn_graph(&index, &sub.points, config.k, Some(config.max_neighbour_distance));
+    let grown = Grown::new(candidates, sub, curvature, &plane);
+    out.timings.graph = lap();
+    let labels = region::grow_regions(
+        &grown.cloud.normals,
+        &grown.curvature,
+        &graph,
+        config.smoothness_deg.to_radians().cos(),
+        config.curvature_threshold,
+    );
+    out.timings.regions = lap();
+    let mut objects = region::merge_patches(&region::MergeInput {
+        points: &grown.cloud.points,
+        normals: &grown.cloud.normals,
+        heights: &grown.heights,
+        footprint: &grown.footprint,
+        graph: &graph,
+        labels: &labels,
+        config,
+    });
+    let grown = if bases.is_empty() { grown } else { join_bases(cloud, &plane, config, &bases, &grown, &mut objects)? };
+    merge_concentric(&mut objects, &grown.footprint);
+    let desk_cells: HashSet<(i64, i64)> =
+        out.desk_indices.iter().map(|&i| shadow_cell(out.plane.footprint(cloud.points[i]))).collect();
+    let kept = filter_objects(objects, &grown, &desk_cells, config, &mut out.dropped);
+    out.segments = build_segments(kept, &grown, cloud);
+    let assigned: usize = out.segments.iter().map(|s| s.indices.len()).sum();
+    out.unassigned_points = cloud.len() - out.desk_indices.len() - assigned;
+    out.timings.merge = lap();
+    Ok(out)
+}
+
+/// Fails on an empty cloud, a non-finite point, or a `base_height` outside `[0, contact_height)`.
+fn check_input(cloud: &PointCloud, config: &SegmentConfig) -> Result<()> {
     if cloud.is_empty() {
         return Err(PipelineError::EmptyCloud { what: "segment".into() });
     }
@@ -218,15 +282,12 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
             format!("{} m: must be at least 0 and below contact_height ({} m)", config.base_height, config.contact_height),
         ));
     }
-    let mut timings = StageTimings::default();
-    let mut clock = Instant::now();
-    let mut lap = || {
-        let s = clock.elapsed().as_secs_f64();
-        clock = Instant::now();
-        s
-    };
-    let plane = fit_desk_plane(&cloud.points, &config.plane)?;
-    timings.plane = lap();
+    Ok(())
+}
+
+/// The indices of the desk's points (within the plane threshold) and of the candidates (above it,
+/// up to `max_height`); points below the desk band and above `max_height` are in neither.
+fn split_by_height(cloud: &PointCloud, plane: &DeskPlane, config: &SegmentConfig) -> (Vec<usize>, Vec<usize>) {
     let t = config.plane.threshold;
     let mut desk_indices = Vec::new();
     let mut candidates = Vec::new();
@@ -238,94 +299,94 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
             candidates.push(i);
         }
     }
-    let mut out = Segmentation { plane, segments: Vec::new(), desk_indices, unassigned_points: 0, dropped: Vec::new(), timings };
-    if candidates.len() < 3.max(config.k / 2) {
-        out.unassigned_points = cloud.len() - out.desk_indices.len();
-        out.timings.merge = lap();
-        return Ok(out);
+    (desk_indices, candidates)
+}
+
+/// The points the objects are made of: their input indices, the cloud of them with normals, their
+/// surface variation, heights above P_desk and footprints (desk frame, m).
+struct Grown {
+    indices: Vec<usize>,
+    cloud: PointCloud,
+    curvature: Vec<f32>,
+    heights: Vec<f32>,
+    footprint: Vec<Vec2>,
+}
+
+impl Grown {
+    /// Adds the heights and footprints of `cloud`'s points over `plane`.
+    fn new(indices: Vec<usize>, cloud: PointCloud, curvature: Vec<f32>, plane: &DeskPlane) -> Grown {
+        let heights: Vec<f32> = cloud.points.iter().map(|p| plane.height(*p)).collect();
+        let footprint: Vec<Vec2> = cloud.points.iter().map(|p| plane.footprint(*p)).collect();
+        Grown { indices, cloud, curvature, heights, footprint }
     }
-    // Bases (between the desk band and `base_height`) join after the growth.
-    let (mut candidates, bases): (Vec<usize>, Vec<usize>) =
-        candidates.into_iter().partition(|&i| plane.height(cloud.points[i]) > config.base_height);
-    if candidates.len() < 3.max(config.k / 2) {
-        out.unassigned_points = cloud.len() - out.desk_indices.len();
-        out.timings.merge = lap();
-        return Ok(out);
+}
+
+/// The desk-frame cell of [`SHADOW_CELL`] that a footprint point lies in.
+fn shadow_cell(f: Vec2) -> (i64, i64) {
+    ((f.x / SHADOW_CELL).floor() as i64, (f.y / SHADOW_CELL).floor() as i64)
+}
+
+/// A base joins the object of the nearest grown point within BASE_REACH in the footprint (under a
+/// wall, not the haze around it); normals are then estimated over all kept points, which are
+/// returned (the joined bases after the grown points, in `objects` too).
+fn join_bases(
+    cloud: &PointCloud,
+    plane: &DeskPlane,
+    config: &SegmentConfig,
+    bases: &[usize],
+    grown: &Grown,
+    objects: &mut [Vec<usize>],
+) -> Result<Grown> {
+    let footprint = &grown.footprint;
+    // Grown points by footprint cell of BASE_REACH.
+    let key = |f: Vec2| ((f.x / BASE_REACH).floor() as i64, (f.y / BASE_REACH).floor() as i64);
+    let mut cells: std::collections::HashMap<(i64, i64), Vec<(Vec2, usize)>> = std::collections::HashMap::new();
+    for (o, members) in objects.iter().enumerate() {
+        for &i in members {
+            cells.entry(key(footprint[i])).or_default().push((footprint[i], o));
+        }
     }
-    let mut sub = cloud.select(&candidates);
-    let curvature = estimate_normals(&mut sub, config.k, NormalOrientation::Propagate { up: plane.normal })?;
-    out.timings.normals = lap();
-    let index = NeighbourIndex::build(&sub.points)?;
-    let graph = knn_graph(&index, &sub.points, config.k, Some(config.max_neighbour_distance));
-    let heights: Vec<f32> = sub.points.iter().map(|p| plane.height(*p)).collect();
-    let footprint: Vec<Vec2> = sub.points.iter().map(|p| plane.footprint(*p)).collect();
-    out.timings.graph = lap();
-    let labels = region::grow_regions(
-        &sub.normals,
-        &curvature,
-        &graph,
-        config.smoothness_deg.to_radians().cos(),
-        config.curvature_threshold,
-    );
-    out.timings.regions = lap();
-    let mut objects = region::merge_patches(&region::MergeInput {
-        points: &sub.points,
-        normals: &sub.normals,
-        heights: &heights,
-        footprint: &footprint,
-        graph: &graph,
-        labels: &labels,
-        config,
-    });
-    let cell = |f: Vec2| ((f.x / SHADOW_CELL).floor() as i64, (f.y / SHADOW_CELL).floor() as i64);
-    // A base joins the object of the nearest grown point within BASE_REACH in the footprint
-    // (under a wall, not the haze around it); normals are then estimated over all kept points.
-    let (sub, curvature, heights, footprint) = if bases.is_empty() {
-        (sub, curvature, heights, footprint)
-    } else {
-        // Grown points by footprint cell of BASE_REACH.
-        let key = |f: Vec2| ((f.x / BASE_REACH).floor() as i64, (f.y / BASE_REACH).floor() as i64);
-        let mut cells: std::collections::HashMap<(i64, i64), Vec<(Vec2, usize)>> = std::collections::HashMap::new();
-        for (o, members) in objects.iter().enumerate() {
-            for &i in members {
-                cells.entry(key(footprint[i])).or_default().push((footprint[i], o));
-            }
-        }
-        let joined: Vec<(usize, usize)> = bases
-            .iter()
-            .filter_map(|&i| {
-                let f = plane.footprint(cloud.points[i]);
-                let (x, y) = key(f);
-                let near = (-1..=1)
-                    .flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy)))
-                    .filter_map(|c| cells.get(&c))
-                    .flatten()
-                    .map(|(g, o)| (g.distance_squared(f), *o))
-                    .filter(|(d2, _)| *d2 <= BASE_REACH * BASE_REACH)
-                    .min_by(|a, b| a.0.total_cmp(&b.0));
-                near.map(|(_, o)| (i, o))
-            })
-            .collect();
-        let mut all = candidates.clone();
-        all.extend(joined.iter().map(|&(i, _)| i));
-        let mut grown = cloud.select(&all);
-        let curvature = estimate_normals(&mut grown, config.k, NormalOrientation::Propagate { up: plane.normal })?;
-        for (k, &(_, o)) in joined.iter().enumerate() {
-            objects[o].push(candidates.len() + k);
-        }
-        let heights: Vec<f32> = grown.points.iter().map(|p| plane.height(*p)).collect();
-        let footprint: Vec<Vec2> = grown.points.iter().map(|p| plane.footprint(*p)).collect();
-        candidates = all;
-        (grown, curvature, heights, footprint)
-    };
-    merge_concentric(&mut objects, &footprint);
-    let desk_cells: std::collections::HashSet<(i64, i64)> =
-        out.desk_indices.iter().map(|&i| cell(out.plane.footprint(cloud.points[i]))).collect();
+    let joined: Vec<(usize, usize)> = bases
+        .iter()
+        .filter_map(|&i| {
+            let f = plane.footprint(cloud.points[i]);
+            let (x, y) = key(f);
+            let near = (-1..=1)
+                .flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy)))
+                .filter_map(|c| cells.get(&c))
+                .flatten()
+                .map(|(g, o)| (g.distance_squared(f), *o))
+                .filter(|(d2, _)| *d2 <= BASE_REACH * BASE_REACH)
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            near.map(|(_, o)| (i, o))
+        })
+        .collect();
+    let candidates = &grown.indices;
+    let mut all = candidates.clone();
+    all.extend(joined.iter().map(|&(i, _)| i));
+    let mut cloud_all = cloud.select(&all);
+    let curvature = estimate_normals(&mut cloud_all, config.k, NormalOrientation::Propagate { up: plane.normal })?;
+    for (k, &(_, o)) in joined.iter().enumerate() {
+        objects[o].push(candidates.len() + k);
+    }
+    Ok(Grown::new(all, cloud_all, curvature, plane))
+}
+
+/// Keeps the objects that touch P_desk (or stand over desk the cloud does not show) and have
+/// enough points; the others go to `dropped` with their reason.
+fn filter_objects(
+    objects: Vec<Vec<usize>>,
+    grown: &Grown,
+    desk_cells: &HashSet<(i64, i64)>,
+    config: &SegmentConfig,
+    dropped: &mut Vec<DroppedCluster>,
+) -> Vec<Vec<usize>> {
+    let (footprint, heights) = (&grown.footprint, &grown.heights);
     // Whether the desk under a cluster's footprint is hidden: judged on the footprint's interior
     // cells (all four neighbours in the footprint too), since its edge cells also cover the desk
     // beside it; on all of its cells when it has no interior.
     let over_hidden_desk = |members: &[usize]| {
-        let cells: std::collections::HashSet<(i64, i64)> = members.iter().map(|&i| cell(footprint[i])).collect();
+        let cells: HashSet<(i64, i64)> = members.iter().map(|&i| shadow_cell(footprint[i])).collect();
         let interior: Vec<&(i64, i64)> = cells
             .iter()
             .filter(|(x, y)| [(x - 1, *y), (x + 1, *y), (*x, y - 1), (*x, y + 1)].iter().all(|c| cells.contains(c)))
@@ -345,28 +406,31 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
             None
         };
         match reason {
-            Some(reason) => out.dropped.push(DroppedCluster { points: members.len(), lowest, reason }),
+            Some(reason) => dropped.push(DroppedCluster { points: members.len(), lowest, reason }),
             None => kept.push(members),
         }
     }
+    kept
+}
+
+/// The segments of the kept objects, by decreasing point count, with their clouds and features.
+fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) -> Vec<Segment> {
     kept.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+    let mut segments = Vec::with_capacity(kept.len());
     for (id, mut members) in kept.into_iter().enumerate() {
         members.sort_unstable();
-        let indices: Vec<usize> = members.iter().map(|&i| candidates[i]).collect();
-        let mut seg_cloud = sub.select(&members);
+        let indices: Vec<usize> = members.iter().map(|&i| grown.indices[i]).collect();
+        let mut seg_cloud = grown.cloud.select(&members);
         if !cloud.has_colors() {
             seg_cloud.colors.clear();
         }
-        let fp: Vec<Vec2> = members.iter().map(|&i| footprint[i]).collect();
-        let hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
-        let mean_curvature = members.iter().map(|&i| curvature[i]).sum::<f32>() / members.len() as f32;
+        let fp: Vec<Vec2> = members.iter().map(|&i| grown.footprint[i]).collect();
+        let hs: Vec<f32> = members.iter().map(|&i| grown.heights[i]).collect();
+        let mean_curvature = members.iter().map(|&i| grown.curvature[i]).sum::<f32>() / members.len() as f32;
         let features = shape_features(&fp, &hs, mean_curvature);
-        out.segments.push(Segment { id, indices, cloud: seg_cloud, footprint: fp, heights: hs, features });
+        segments.push(Segment { id, indices, cloud: seg_cloud, footprint: fp, heights: hs, features });
     }
-    let assigned: usize = out.segments.iter().map(|s| s.indices.len()).sum();
-    out.unassigned_points = cloud.len() - out.desk_indices.len() - assigned;
-    out.timings.merge = lap();
-    Ok(out)
+    segments
 }
 
 /// Merges objects whose footprints share their centre: the centroid of one lies within half the

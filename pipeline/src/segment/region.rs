@@ -90,16 +90,52 @@ pub fn merge_patches(input: &MergeInput<'_>) -> Vec<Vec<usize>> {
     }
     // Per patch: lowest height, footprint centroid and 95th-percentile radius.
     let lowest: Vec<f32> = members.iter().map(|m| m.iter().map(|&i| input.heights[i]).fold(f32::INFINITY, f32::min)).collect();
-    let circles: Vec<(Vec2, f32)> = members
+    let circles = patch_circles(&members, input.footprint);
+    let links = patch_links(input);
+    let tol = 0.5 * cfg.max_neighbour_distance;
+    let contained = |inner: usize, outer: usize| {
+        let (c, rad) = circles[outer];
+        let inside = members[inner].iter().filter(|&&i| input.footprint[i].distance(c) <= rad + tol).count();
+        inside as f32 >= 0.9 * members[inner].len() as f32
+    };
+    let strong = |p: usize| lowest[p] <= cfg.contact_height && members[p].len() >= cfg.min_patch_points;
+    let mut dsu = Dsu((0..r).collect());
+    // Patches that both stand on the desk: merge across convex or nested boundaries.
+    for (&(a, b), &(count, convex)) in &links {
+        if count >= cfg.min_links && strong(a) && strong(b) && (2 * convex >= count || contained(a, b) || contained(b, a)) {
+            dsu.union(a, b);
+        }
+    }
+    absorb_weak_groups(&mut dsu, &links, &members, &lowest, cfg);
+    let mut groups: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    for (p, m) in members.iter().enumerate() {
+        groups.entry(dsu.find(p)).or_default().extend_from_slice(m);
+    }
+    groups
+        .into_values()
+        .map(|mut v| {
+            v.sort_unstable();
+            v
+        })
+        .collect()
+}
+
+/// Per patch: its footprint centroid and 95th-percentile radius about it.
+fn patch_circles(members: &[Vec<usize>], footprint: &[Vec2]) -> Vec<(Vec2, f32)> {
+    members
         .iter()
         .map(|m| {
-            let c = m.iter().map(|&i| input.footprint[i]).sum::<Vec2>() / m.len().max(1) as f32;
-            let mut d: Vec<f32> = m.iter().map(|&i| input.footprint[i].distance(c)).collect();
+            let c = m.iter().map(|&i| footprint[i]).sum::<Vec2>() / m.len().max(1) as f32;
+            let mut d: Vec<f32> = m.iter().map(|&i| footprint[i].distance(c)).collect();
             d.sort_by(f32::total_cmp);
             (c, d.get(((d.len() as f32 * 0.95) as usize).min(d.len().saturating_sub(1))).copied().unwrap_or(0.0))
         })
-        .collect();
-    // Links between patches: (count, convex count).
+        .collect()
+}
+
+/// Links between patches (graph edges across their boundary), by (lower, higher) label: (count,
+/// convex count).
+fn patch_links(input: &MergeInput<'_>) -> BTreeMap<(usize, usize), (usize, usize)> {
     let cos_flat = 10f32.to_radians().cos();
     let mut links: BTreeMap<(usize, usize), (usize, usize)> = BTreeMap::new();
     for (i, nb) in input.graph.iter().enumerate() {
@@ -115,21 +151,19 @@ pub fn merge_patches(input: &MergeInput<'_>) -> Vec<Vec<usize>> {
             e.1 += convex as usize;
         }
     }
-    let tol = 0.5 * cfg.max_neighbour_distance;
-    let contained = |inner: usize, outer: usize| {
-        let (c, rad) = circles[outer];
-        let inside = members[inner].iter().filter(|&&i| input.footprint[i].distance(c) <= rad + tol).count();
-        inside as f32 >= 0.9 * members[inner].len() as f32
-    };
-    let strong = |p: usize| lowest[p] <= cfg.contact_height && members[p].len() >= cfg.min_patch_points;
-    let mut dsu = Dsu((0..r).collect());
-    // Patches that both stand on the desk: merge across convex or nested boundaries.
-    for (&(a, b), &(count, convex)) in &links {
-        if count >= cfg.min_links && strong(a) && strong(b) && (2 * convex >= count || contained(a, b) || contained(b, a)) {
-            dsu.union(a, b);
-        }
-    }
-    // Weak groups (not touching the desk, or tiny) join the neighbour sharing most links.
+    links
+}
+
+/// Weak groups (not touching the desk, or tiny) join the neighbour sharing most links, pass after
+/// pass until nothing changes (at most 64 passes).
+fn absorb_weak_groups(
+    dsu: &mut Dsu,
+    links: &BTreeMap<(usize, usize), (usize, usize)>,
+    members: &[Vec<usize>],
+    lowest: &[f32],
+    cfg: &SegmentConfig,
+) {
+    let r = members.len();
     for _pass in 0..64 {
         let mut size = vec![0usize; r];
         let mut low = vec![f32::INFINITY; r];
@@ -139,7 +173,7 @@ pub fn merge_patches(input: &MergeInput<'_>) -> Vec<Vec<usize>> {
             low[g] = low[g].min(lowest[p]);
         }
         let mut group_links: BTreeMap<(usize, usize), usize> = BTreeMap::new();
-        for (&(a, b), &(count, _)) in &links {
+        for (&(a, b), &(count, _)) in links {
             let (ga, gb) = (dsu.find(a), dsu.find(b));
             if ga != gb {
                 *group_links.entry((ga, gb)).or_default() += count;
@@ -174,17 +208,6 @@ pub fn merge_patches(input: &MergeInput<'_>) -> Vec<Vec<usize>> {
             break;
         }
     }
-    let mut groups: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
-    for (p, m) in members.iter().enumerate() {
-        groups.entry(dsu.find(p)).or_default().extend_from_slice(m);
-    }
-    groups
-        .into_values()
-        .map(|mut v| {
-            v.sort_unstable();
-            v
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -26,6 +26,8 @@ pub enum CausticMode {
 
 /// The radiance (linear RGB) arriving along the ray `origin + t dir` (unit `dir`), estimated with
 /// one path whose random numbers come from `sampler`; at most `max_depth` scattering events.
+// Long on purpose: one path's loop, whose state (throughput, media stack, specular-chain flags,
+// the previous vertex's pdf for MIS) every branch reads and updates.
 pub fn radiance(
     scene: &RenderScene,
     origin: Vec3,

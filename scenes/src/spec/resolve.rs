@@ -1,6 +1,6 @@
 //! Resolving a spec into a scene: drawing the objects and placing them on the desk, the lights
 //! and the camera rigs.
-use super::{LAYOUT_ROUNDS, SceneSpec};
+use super::{LAYOUT_ROUNDS, ObjectSpec, SceneSpec};
 use crate::camera::{Camera, Rig, orbit_positions};
 use crate::error::{Result, SceneError};
 use crate::light::AreaLight;
@@ -107,78 +107,14 @@ impl SceneSpec {
         for spec in &self.objects {
             for _ in 0..spec.count {
                 let object_seed = crate::rng::hash(self.seed, &[index as u64, 0x000b_1ec7]);
-                let shape = match spec.kind.as_str() {
-                    "box" => {
-                        let mut r = Stream::new(object_seed, "box");
-                        Shape::Box {
-                            half_extents: Vec3::new(
-                                r.range(0.025, 0.05) as f32,
-                                r.range(0.02, 0.04) as f32,
-                                r.range(0.03, 0.06) as f32,
-                            ),
-                        }
-                    }
-                    "can" => {
-                        let mut r = Stream::new(object_seed, "can");
-                        Shape::Can { radius: r.range(0.028, 0.034) as f32, height: r.range(0.09, 0.12) as f32 }
-                    }
-                    family => Shape::Glass { glass: self.ranges.sample(family, object_seed)? },
-                };
-                let material = match &shape {
-                    Shape::Glass { .. } => Material::Dielectric {
-                        ior: spec.ior.unwrap_or(IOR_GLASS_DEFAULT),
-                        absorption: spec.absorption.unwrap_or([0.0; 3]),
-                        priority: GLASS_PRIORITY,
-                    },
-                    Shape::Box { .. } => {
-                        let hue = material_rng.next_f64() as f32;
-                        Material::Diffuse {
-                            texture: Texture::Checker { a: pastel(hue), b: pastel(hue + 0.5).map(|c| c * 0.4), size: 0.012 },
-                        }
-                    }
-                    Shape::Can { .. } => {
-                        let hue = material_rng.next_f64() as f32;
-                        Material::Glossy { specular: pastel(hue), roughness: 0.25 }
-                    }
-                };
+                let shape = self.draw_shape(&spec.kind, object_seed)?;
+                let material = draw_material(&shape, spec, &mut material_rng);
                 let radius = shape.bounding_radius();
                 let yaw = match spec.yaw_deg {
                     Some(d) => d.to_radians(),
                     None => layout_rng.range(0.0, std::f64::consts::TAU) as f32,
                 };
-                let centre = match spec.position {
-                    Some(p) => {
-                        let c = glam::Vec2::from(p);
-                        if placed.iter().any(|(q, r)| (c - *q).length() < r + radius + self.layout.clearance) {
-                            return Err(SceneError::invalid(
-                                format!("objects (instance {index}).position"),
-                                format!("{p:?}"),
-                                "overlaps an object placed before it",
-                            ));
-                        }
-                        c
-                    }
-                    None => {
-                        let half = glam::Vec2::from(self.layout.area) * 0.5;
-                        let mut found = None;
-                        for _ in 0..self.layout.attempts {
-                            let c = glam::Vec2::new(
-                                layout_rng.range(-half.x as f64, half.x as f64) as f32,
-                                layout_rng.range(-half.y as f64, half.y as f64) as f32,
-                            );
-                            if placed.iter().all(|(q, r)| (c - *q).length() >= r + radius + self.layout.clearance) {
-                                found = Some(c);
-                                break;
-                            }
-                        }
-                        found.ok_or(SceneError::Placement {
-                            index,
-                            kind: spec.kind.clone(),
-                            attempts: self.layout.attempts,
-                            rounds: 1,
-                        })?
-                    }
-                };
+                let centre = self.place_centre(spec, index, radius, &placed, &mut layout_rng)?;
                 placed.push((centre, radius));
                 let liquid = match (&shape, &spec.liquid) {
                     (Shape::Glass { glass }, Some(l)) => Some(Liquid {
@@ -202,6 +138,78 @@ impl SceneSpec {
             }
         }
         Ok(objects)
+    }
+
+    /// Draws the shape of an object of `kind` (`box`, `can` or a glass family) from its seed.
+    fn draw_shape(&self, kind: &str, object_seed: u64) -> Result<Shape> {
+        Ok(match kind {
+            "box" => {
+                let mut r = Stream::new(object_seed, "box");
+                Shape::Box {
+                    half_extents: Vec3::new(r.range(0.025, 0.05) as f32, r.range(0.02, 0.04) as f32, r.range(0.03, 0.06) as f32),
+                }
+            }
+            "can" => {
+                let mut r = Stream::new(object_seed, "can");
+                Shape::Can { radius: r.range(0.028, 0.034) as f32, height: r.range(0.09, 0.12) as f32 }
+            }
+            family => Shape::Glass { glass: self.ranges.sample(family, object_seed)? },
+        })
+    }
+
+    /// The desk position of object instance `index` with bounding `radius`: its spec's position
+    /// (which must not overlap the objects `placed` before it), or the first of
+    /// `layout.attempts` random positions in the layout area that does not overlap them.
+    fn place_centre(
+        &self,
+        spec: &ObjectSpec,
+        index: usize,
+        radius: f32,
+        placed: &[(glam::Vec2, f32)],
+        layout_rng: &mut Stream,
+    ) -> Result<glam::Vec2> {
+        if let Some(p) = spec.position {
+            let c = glam::Vec2::from(p);
+            if placed.iter().any(|(q, r)| (c - *q).length() < r + radius + self.layout.clearance) {
+                return Err(SceneError::invalid(
+                    format!("objects (instance {index}).position"),
+                    format!("{p:?}"),
+                    "overlaps an object placed before it",
+                ));
+            }
+            return Ok(c);
+        }
+        let half = glam::Vec2::from(self.layout.area) * 0.5;
+        for _ in 0..self.layout.attempts {
+            let c = glam::Vec2::new(
+                layout_rng.range(-half.x as f64, half.x as f64) as f32,
+                layout_rng.range(-half.y as f64, half.y as f64) as f32,
+            );
+            if placed.iter().all(|(q, r)| (c - *q).length() >= r + radius + self.layout.clearance) {
+                return Ok(c);
+            }
+        }
+        Err(SceneError::Placement { index, kind: spec.kind.clone(), attempts: self.layout.attempts, rounds: 1 })
+    }
+}
+
+/// The material of an object: the spec's glass for glassware, a random pastel checker for a box
+/// and a random glossy pastel for a can (one draw of `material_rng` each).
+fn draw_material(shape: &Shape, spec: &ObjectSpec, material_rng: &mut Stream) -> Material {
+    match shape {
+        Shape::Glass { .. } => Material::Dielectric {
+            ior: spec.ior.unwrap_or(IOR_GLASS_DEFAULT),
+            absorption: spec.absorption.unwrap_or([0.0; 3]),
+            priority: GLASS_PRIORITY,
+        },
+        Shape::Box { .. } => {
+            let hue = material_rng.next_f64() as f32;
+            Material::Diffuse { texture: Texture::Checker { a: pastel(hue), b: pastel(hue + 0.5).map(|c| c * 0.4), size: 0.012 } }
+        }
+        Shape::Can { .. } => {
+            let hue = material_rng.next_f64() as f32;
+            Material::Glossy { specular: pastel(hue), roughness: 0.25 }
+        }
     }
 }
 

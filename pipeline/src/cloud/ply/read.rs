@@ -172,8 +172,32 @@ fn read_binary(
     big: bool,
     cloud: &mut PointCloud,
 ) -> Result<()> {
-    // The elements up to the vertices must fit in the body before anything is reserved or read:
-    // a count the file cannot hold is an error naming the element, not an allocation.
+    check_binary_size(path, header, vi, body)?;
+    let mut reader = BinaryReader { path, body, body_start: header.body_start, big, pos: 0 };
+    let mut values = Vec::new();
+    for (ei, element) in header.elements.iter().enumerate() {
+        if ei > vi {
+            break;
+        }
+        if element.properties.is_empty() {
+            continue; // zero bytes per instance: nothing to read, whatever the count
+        }
+        if ei == vi {
+            reserve(cloud, map, element.count); // at most body.len() / record, checked above
+        }
+        for instance in 0..element.count {
+            reader.read_instance(element, instance, &mut values)?;
+            if ei == vi {
+                push_vertex(path, instance, cloud, map, &values)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The elements up to the vertices must fit in the body before anything is reserved or read:
+/// a count the file cannot hold is an error naming the element, not an allocation.
+fn check_binary_size(path: &Path, header: &Header, vi: usize, body: &[u8]) -> Result<()> {
     let mut need = 0usize;
     for element in &header.elements[..=vi] {
         let record = element.min_record_bytes();
@@ -196,64 +220,65 @@ fn read_binary(
             }
         }
     }
-    let mut pos = 0usize;
-    let mut values = Vec::new();
-    for (ei, element) in header.elements.iter().enumerate() {
-        if ei > vi {
-            break;
-        }
-        if element.properties.is_empty() {
-            continue; // zero bytes per instance: nothing to read, whatever the count
-        }
-        if ei == vi {
-            reserve(cloud, map, element.count); // at most body.len() / record, checked above
-        }
-        for instance in 0..element.count {
-            values.clear();
-            for prop in &element.properties {
-                let short = |what: &str, at: usize| {
-                    parse_err(
-                        path,
-                        format!(
-                            "element `{}` instance {instance} property `{}`: file ends inside the {what} (byte {})",
-                            element.name,
-                            prop.name,
-                            header.body_start + at
-                        ),
-                    )
-                };
-                match prop.kind {
-                    PropKind::Scalar(s) => {
-                        let b = body.get(pos..pos + s.size()).ok_or_else(|| short("value", pos))?;
-                        values.push(s.read_binary(b, big));
-                        pos += s.size();
+    Ok(())
+}
+
+/// A binary body being read from `pos` on; `body_start` (its offset in the file) only places
+/// errors.
+struct BinaryReader<'a> {
+    path: &'a Path,
+    body: &'a [u8],
+    body_start: usize,
+    big: bool,
+    pos: usize,
+}
+
+impl BinaryReader<'_> {
+    /// Reads one instance of `element` into `values` (a list property gives a 0 placeholder).
+    fn read_instance(&mut self, element: &Element, instance: usize, values: &mut Vec<f64>) -> Result<()> {
+        let (path, body, big, body_start) = (self.path, self.body, self.big, self.body_start);
+        values.clear();
+        for prop in &element.properties {
+            let short = |what: &str, at: usize| {
+                parse_err(
+                    path,
+                    format!(
+                        "element `{}` instance {instance} property `{}`: file ends inside the {what} (byte {})",
+                        element.name,
+                        prop.name,
+                        body_start + at
+                    ),
+                )
+            };
+            let pos = self.pos;
+            match prop.kind {
+                PropKind::Scalar(s) => {
+                    let b = body.get(pos..pos + s.size()).ok_or_else(|| short("value", pos))?;
+                    values.push(s.read_binary(b, big));
+                    self.pos = pos + s.size();
+                }
+                PropKind::List { count, item } => {
+                    let b = body.get(pos..pos + count.size()).ok_or_else(|| short("list count", pos))?;
+                    let n = count.read_binary(b, big);
+                    if n < 0.0 {
+                        return Err(parse_err(
+                            path,
+                            format!(
+                                "element `{}` instance {instance} property `{}`: negative list count {n}",
+                                element.name, prop.name
+                            ),
+                        ));
                     }
-                    PropKind::List { count, item } => {
-                        let b = body.get(pos..pos + count.size()).ok_or_else(|| short("list count", pos))?;
-                        let n = count.read_binary(b, big);
-                        if n < 0.0 {
-                            return Err(parse_err(
-                                path,
-                                format!(
-                                    "element `{}` instance {instance} property `{}`: negative list count {n}",
-                                    element.name, prop.name
-                                ),
-                            ));
-                        }
-                        let start = pos;
-                        pos = (n as usize)
-                            .checked_mul(item.size())
-                            .and_then(|b| b.checked_add(pos + count.size()))
-                            .filter(|&end| end <= body.len())
-                            .ok_or_else(|| short("list", start))?;
-                        values.push(0.0);
-                    }
+                    let start = pos;
+                    self.pos = (n as usize)
+                        .checked_mul(item.size())
+                        .and_then(|b| b.checked_add(pos + count.size()))
+                        .filter(|&end| end <= body.len())
+                        .ok_or_else(|| short("list", start))?;
+                    values.push(0.0);
                 }
             }
-            if ei == vi {
-                push_vertex(path, instance, cloud, map, &values)?;
-            }
         }
+        Ok(())
     }
-    Ok(())
 }
