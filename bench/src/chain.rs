@@ -226,8 +226,21 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
     let (top_k, mode, max_z) = (job.config.grasp.top_k, job.config.twin.mode, job.config.twin.approach_max_z);
     let trial = job.config.twin.trial;
     let trial_json = serde_json::to_string_pretty(&trial)?;
-    let sj = path_arg(&inputs.scene_json)?;
-    let inputs_key = format!("{grasp_key}|{top_k}|{}|{max_z}|{trial_json}", mode.name());
+    let line = args(&[
+        "twin",
+        "run",
+        "--scene",
+        &path_arg(&inputs.scene_json)?,
+        "--grasps",
+        "{dir}/grasps.npy",
+        "--mode",
+        mode.name(),
+        "--trial-config",
+        "{dir}/trial_config.json",
+        "--out",
+        "{dir}/outcomes.json",
+    ]);
+    let inputs_key = format!("{grasp_key}|{top_k}|{max_z}|{trial_json}|{}", line.join(" "));
     job.stage(&name, &["bench::cmd_twin", "bench::join"], &inputs_key, |dir| {
         let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
         let arm =
@@ -236,25 +249,10 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
         if chosen.is_empty() {
             return Ok(());
         }
-        let npy = dir.join("grasps.npy");
-        twin::grasp::write_grasps_npy(&npy, &chosen)?;
-        let trial_path = dir.join("trial_config.json");
-        scenes::mesh::write_atomic(&trial_path, trial_json.as_bytes())?;
-        let out = path_arg(&dir.join("outcomes.json"))?;
-        crate::run_cli(&args(&[
-            "twin",
-            "run",
-            "--scene",
-            &sj,
-            "--grasps",
-            &path_arg(&npy)?,
-            "--mode",
-            mode.name(),
-            "--trial-config",
-            &path_arg(&trial_path)?,
-            "--out",
-            &out,
-        ]))
+        twin::grasp::write_grasps_npy(&dir.join("grasps.npy"), &chosen)?;
+        scenes::mesh::write_atomic(&dir.join("trial_config.json"), trial_json.as_bytes())?;
+        let d = path_arg(dir)?;
+        crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())
     })?;
     Ok(name)
 }

@@ -124,43 +124,36 @@ fn scene_and_render(job: &mut SceneJob, preset: &str, seed: u64, methods: &[Meth
     let views = methods.iter().any(|m| m.source.needs().panoramic_views);
     let wants_references = methods.iter().any(|m| m.source.needs().references);
     let reference_spp = config.render.reference_spp.filter(|_| wants_references && config.nerf.holdout_every > 0);
-    let render_key = job.stage(
-        "render",
-        &["bench::cmd_render"],
-        &format!("{scene_key}|panoramic={views}|reference={reference_spp:?}"),
-        |dir| {
-            let d = path_arg(dir)?;
-            if views {
-                crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "panoramic"]))?;
-            }
-            if let Some(spp) = reference_spp {
-                // Independent random numbers: a reference sharing the training image's first samples
-                // would flatter its noise PSNR.
-                let seed = (scene.seed ^ REFERENCE_SEED).to_string();
-                let reference = path_arg(&dir.join("reference"))?;
-                let every = config.nerf.holdout_every.to_string();
-                crate::run_cli(&args(&[
-                    "render",
-                    "--scene",
-                    &sj,
-                    "--out",
-                    &reference,
-                    "--rig",
-                    "panoramic",
-                    "--holdout-every",
-                    &every,
-                    "--spp",
-                    &spp.to_string(),
-                    "--seed",
-                    &seed,
-                ]))?;
-            }
-            if scene.rig("top_down").is_some() {
-                let spp = TOP_DOWN_SPP.to_string();
-                crate::run_cli(&args(&["render", "--scene", &sj, "--out", &d, "--rig", "top_down", "--spp", &spp]))?;
-            }
-            Ok(())
-        },
-    )?;
+    let mut lines = Vec::new();
+    if views {
+        lines.push(args(&["render", "--scene", &sj, "--out", "{dir}", "--rig", "panoramic"]));
+    }
+    if let Some(spp) = reference_spp {
+        // Independent random numbers: a reference sharing the training image's first samples
+        // would flatter its noise PSNR.
+        let seed = (scene.seed ^ REFERENCE_SEED).to_string();
+        let every = config.nerf.holdout_every.to_string();
+        let spp = spp.to_string();
+        lines.push(args(&[
+            "render",
+            "--scene",
+            &sj,
+            "--out",
+            "{dir}/reference",
+            "--rig",
+            "panoramic",
+            "--holdout-every",
+            &every,
+            "--spp",
+            &spp,
+            "--seed",
+            &seed,
+        ]));
+    }
+    if scene.rig("top_down").is_some() {
+        let spp = TOP_DOWN_SPP.to_string();
+        lines.push(args(&["render", "--scene", &sj, "--out", "{dir}", "--rig", "top_down", "--spp", &spp]));
+    }
+    let render_key = job.commands("render", &["bench::cmd_render"], &scene_key, &lines)?;
     Ok(SceneInputs { scene, scene_json, scene_key, render_key, references: reference_spp.is_some() })
 }

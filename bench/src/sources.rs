@@ -74,10 +74,12 @@ impl CloudSource for Sensor {
     }
 
     fn run(&self, job: &mut SceneJob, inputs: &SceneInputs) -> anyhow::Result<String> {
-        let sj = path_arg(&inputs.scene_json)?;
-        job.stage(self.name(), &["bench::cmd_sensor"], &inputs.scene_key, |dir| {
+        let line =
+            args(&["sensor", "--scene", &path_arg(&inputs.scene_json)?, "--out", "{dir}/raw", "--rig", "top_down", "--no-eval"]);
+        job.stage(self.name(), &["bench::cmd_sensor"], &format!("{}|{}", inputs.scene_key, line.join(" ")), |dir| {
             let raw = dir.join("raw");
-            crate::run_cli(&args(&["sensor", "--scene", &sj, "--out", &path_arg(&raw)?, "--rig", "top_down", "--no-eval"]))?;
+            let d = path_arg(dir)?;
+            crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())?;
             let mut cloud = PointCloud::default();
             let cloud_dir = raw.join("top_down/structured_light/cloud");
             let mut files: Vec<PathBuf> = std::fs::read_dir(&cloud_dir)
