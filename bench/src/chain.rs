@@ -179,8 +179,7 @@ fn segment(
     let key = job.stage(&name, &["bench::cmd_segment"], &format!("{cloud_key}|{}|{configs:?}", line.join(" ")), |dir| {
         scenes::mesh::write_atomic(&dir.join("segment_config.json"), configs.0.as_bytes())?;
         scenes::mesh::write_atomic(&dir.join("pose_config.json"), configs.1.as_bytes())?;
-        let d = path_arg(dir)?;
-        crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())
+        crate::job::run_in(&line, dir)
     })?;
     Ok((name, key))
 }
@@ -251,8 +250,7 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
         }
         twin::grasp::write_grasps_npy(&dir.join("grasps.npy"), &chosen)?;
         scenes::mesh::write_atomic(&dir.join("trial_config.json"), trial_json.as_bytes())?;
-        let d = path_arg(dir)?;
-        crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())
+        crate::job::run_in(&line, dir)
     })?;
     Ok(name)
 }

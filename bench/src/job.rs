@@ -81,14 +81,15 @@ impl<'a> SceneJob<'a> {
     /// `{dir}` in an argument is the stage folder. The lines are part of the stage's inputs.
     pub fn commands(&mut self, name: &str, code: &[&str], inputs: &str, lines: &[Vec<String>]) -> anyhow::Result<String> {
         let all: Vec<String> = lines.iter().map(|l| l.join(" ")).collect();
-        self.stage(name, code, &format!("{inputs}|{}", all.join("|")), |dir| {
-            let dir = path_arg(dir)?;
-            for line in lines {
-                crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &dir)).collect::<Vec<_>>())?;
-            }
-            Ok(())
-        })
+        self.stage(name, code, &format!("{inputs}|{}", all.join("|")), |dir| lines.iter().try_for_each(|line| run_in(line, dir)))
     }
+}
+
+/// Runs the `glassgrasp` command line `line` with `{dir}` in its arguments replaced by `dir`
+/// (a stage folder).
+pub fn run_in(line: &[String], dir: &Path) -> anyhow::Result<()> {
+    let d = path_arg(dir)?;
+    crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())
 }
 
 /// A path as a command-line argument (an error names a path that is not UTF-8).

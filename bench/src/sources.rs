@@ -78,8 +78,7 @@ impl CloudSource for Sensor {
             args(&["sensor", "--scene", &path_arg(&inputs.scene_json)?, "--out", "{dir}/raw", "--rig", "top_down", "--no-eval"]);
         job.stage(self.name(), &["bench::cmd_sensor"], &format!("{}|{}", inputs.scene_key, line.join(" ")), |dir| {
             let raw = dir.join("raw");
-            let d = path_arg(dir)?;
-            crate::run_cli(&line.iter().map(|a| a.replace("{dir}", &d)).collect::<Vec<_>>())?;
+            crate::job::run_in(&line, dir)?;
             let mut cloud = PointCloud::default();
             let cloud_dir = raw.join("top_down/structured_light/cloud");
             let mut files: Vec<PathBuf> = std::fs::read_dir(&cloud_dir)
@@ -165,12 +164,11 @@ impl CloudSource for Nerf {
             &["bench::cmd_nerf"],
             &format!("{}|{}|{model_json:?}", inputs.render_key, line_text.join("|")),
             |dir| {
-                let d = path_arg(dir)?;
                 if let Some(m) = &model_json {
                     scenes::mesh::write_atomic(&dir.join("model.json"), m.as_bytes())?;
                 }
                 for line in &lines {
-                    crate::run_cli(&line.iter().map(|x| x.replace("{dir}", &d)).collect::<Vec<_>>())?;
+                    crate::job::run_in(line, dir)?;
                 }
                 Ok(())
             },
@@ -201,8 +199,7 @@ impl CloudSource for Colmap {
             &job.config.colmap.max_features.to_string(),
         ]);
         job.stage(self.name(), &["bench::cmd_colmap"], &format!("{}|{}", inputs.render_key, a.join(" ")), |dir| {
-            let d = path_arg(dir)?;
-            crate::run_cli(&a.iter().map(|x| x.replace("{dir}", &d)).collect::<Vec<_>>())?;
+            crate::job::run_in(&a, dir)?;
             std::fs::copy(dir.join("run/points.ply"), dir.join("cloud.ply")).context("copying COLMAP's points.ply")?;
             Ok(())
         })
