@@ -83,6 +83,9 @@ mod tests {
         for other in ["pipeline::segment", "renderer::integrator", "twin::sim"] {
             assert!(!units["bench::cmd_nerf"].contains(&other), "{other}");
         }
+        // The NeRF stage runs the wgpu backend too: an edit of the gpu crate must redo it (the
+        // whole-source hash once left gpu/ out).
+        assert!(units["bench::cmd_nerf"].contains(&"gpu::trainer"));
         // A crate unit holds all its modules.
         assert!(units["twin"].contains(&"twin::sim"));
         let built = CodeVersions::built();
