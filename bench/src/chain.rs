@@ -241,14 +241,14 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
     ]);
     let inputs_key = format!("{grasp_key}|{top_k}|{max_z}|{trial_json}|{}", line.join(" "));
     job.stage(&name, &["bench::cmd_twin", "bench::join"], &inputs_key, |dir| {
-        let all = twin::grasp::read_grasps(&grasp_dir.join("grasps.npy"))?;
+        let all = pipeline::grasp::io::read_grasps(&grasp_dir.join("grasps.npy"))?;
         let arm =
             (mode == twin::Mode::Arm).then(|| twin::ArmKinematics::new(&twin::ArmPlacement::default()).with_trial_config(trial));
         let chosen = executable_top_k(all, top_k, max_z, arm.as_ref());
         if chosen.is_empty() {
             return Ok(());
         }
-        twin::grasp::write_grasps_npy(&dir.join("grasps.npy"), &chosen)?;
+        pipeline::grasp::io::write_grasps_npy(&dir.join("grasps.npy"), &chosen)?;
         scenes::mesh::write_atomic(&dir.join("trial_config.json"), trial_json.as_bytes())?;
         crate::job::run_in(&line, dir)
     })?;

@@ -243,7 +243,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             };
             let scene = a.common.load_scene()?;
             let opts = a.common.options();
-            let grasps = twin::grasp::read_grasps(&a.grasps)?;
+            let grasps = pipeline::grasp::io::read_grasps(&a.grasps)?;
             let twin = Twin::with_trial_config(&scene, &opts, trial)?;
             twin.check_grasps(&grasps)?;
             let t = Instant::now();
@@ -285,7 +285,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 bail!("no object of scene `{}` fits the 85 mm gripper", scene.name);
             }
             if let Some(p) = &a.grasps_out {
-                twin::grasp::write_grasps_npy(p, &grasps)?;
+                pipeline::grasp::io::write_grasps_npy(p, &grasps)?;
             }
             let t = Instant::now();
             let twin = Twin::new(&scene, &opts)?;
@@ -374,12 +374,15 @@ pub fn reference_grasps(scene: &ResolvedScene, n: usize) -> Vec<Grasp> {
                 let t = wfo.transform_point(glam::Vec3::new(0.0, 0.0, z)).as_dvec3();
                 out.push(Grasp {
                     score: 1.0,
-                    width,
+                    width: width as f32,
                     height: 0.022,
-                    depth,
-                    rotation: DMat3::from_cols(x, y, x.cross(y)),
-                    translation: t,
-                    object_id: obj.id as i64,
+                    depth: depth as f32,
+                    rotation: DMat3::from_cols(x, y, x.cross(y)).as_mat3(),
+                    translation: t.as_vec3(),
+                    object_id: obj.id as u32,
+                    mu_min: 0.1,
+                    contacts: [glam::Vec3::ZERO; 2],
+                    contact_normals: [glam::Vec3::ZERO; 2],
                 });
             };
             push(-radial, closing, z_side, 0.01);

@@ -151,7 +151,7 @@ pub fn scene_figures(dir: &Path, scene: &ResolvedScene, methods: &[MethodSpec]) 
             save(&cloud_overlay(&base, pano, &c.points), &figs.join(format!("cloud_{md}.png")))?;
         }
         let twin_dir = dir.join(layout::method_stage(&spec.name, "twin"));
-        if let Ok(grasps) = twin::grasp::read_grasps(&twin_dir.join("grasps.npy")) {
+        if let Ok(grasps) = pipeline::grasp::io::read_grasps(&twin_dir.join("grasps.npy")) {
             let outcomes: Vec<twin::TrialResult> =
                 crate::cmd_twin::OutcomesFile::read(&twin_dir.join("outcomes.json")).map(|f| f.trials).unwrap_or_default();
             let mut img = dim(&base);
@@ -162,7 +162,8 @@ pub fn scene_figures(dir: &Path, scene: &ResolvedScene, methods: &[MethodSpec]) 
             for i in order {
                 let g = &grasps[i];
                 let c = outcome_colour(outcome_of(i));
-                for (a, b) in gripper_segments(g.rotation, g.translation, g.width, g.depth) {
+                let (rotation, translation) = g.frame_f64();
+                for (a, b) in gripper_segments(rotation, translation, g.width as f64, g.depth as f64) {
                     if let (Some((pa, za)), Some((pb, zb))) = (pano.project(a.as_vec3()), pano.project(b.as_vec3()))
                         && za > 0.0
                         && zb > 0.0

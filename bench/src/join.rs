@@ -56,7 +56,7 @@ pub fn executable_top_k(
     approach_max_z: f64,
     arm: Option<&twin::ArmKinematics>,
 ) -> Vec<twin::Grasp> {
-    grasps.retain(|g| g.rotation.x_axis.z <= approach_max_z && arm.is_none_or(|a| a.reaches(g)));
+    grasps.retain(|g| g.frame_f64().0.x_axis.z <= approach_max_z && arm.is_none_or(|a| a.reaches(g)));
     grasps.sort_by_key(|g| g.object_id);
     let mut out: Vec<twin::Grasp> = Vec::new();
     for g in grasps {
@@ -259,20 +259,23 @@ pub fn evaluate_method(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DMat3, DVec3};
+    use glam::{DVec3, Mat3, Vec3};
 
     /// A grasp approaching along `approach` (world) at `at`.
-    fn grasp(object_id: i64, score: f64, approach: DVec3, at: DVec3) -> twin::Grasp {
-        let x = approach.normalize();
+    fn grasp(object_id: u32, score: f32, approach: DVec3, at: DVec3) -> twin::Grasp {
+        let x = approach.as_vec3().normalize();
         let y = x.any_orthonormal_vector();
         twin::Grasp {
             score,
             width: 0.05,
             height: 0.02,
             depth: 0.02,
-            rotation: DMat3::from_cols(x, y, x.cross(y)),
-            translation: at,
+            rotation: Mat3::from_cols(x, y, x.cross(y)),
+            translation: at.as_vec3(),
             object_id,
+            mu_min: 1.1 - score,
+            contacts: [Vec3::ZERO; 2],
+            contact_normals: [Vec3::ZERO; 2],
         }
     }
 
@@ -287,7 +290,7 @@ mod tests {
             grasp(2, 0.4, down, o),
         ];
         let k = executable_top_k(g, 2, 0.0, None);
-        let got: Vec<(i64, f64)> = k.iter().map(|g| (g.object_id, g.score)).collect();
+        let got: Vec<(u32, f32)> = k.iter().map(|g| (g.object_id, g.score)).collect();
         assert_eq!(got, vec![(1, 0.5), (1, 0.7), (2, 0.1), (2, 0.9)]);
         // From below is never executed.
         let side = DVec3::new(1.0, 0.0, -0.2);

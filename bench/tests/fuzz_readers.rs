@@ -410,39 +410,20 @@ fn grasp_rows(rows: usize) -> Vec<f64> {
 }
 
 #[test]
-fn npy_grasps_pipeline() {
+fn npy_grasps() {
     let seeds = [1, 3]
         .map(|rows| {
             pipeline::grasp::npy::encode_f64(&pipeline::grasp::npy::Array2 { rows, cols: 17, data: grasp_rows(rows) }).unwrap()
         })
         .to_vec();
     check(Target {
-        name: "npy_pipeline",
+        name: "npy_grasps",
         file: Some("grasps.npy"),
         seeds,
         text: false,
         reseal: None,
         read: Box::new(|_, path| {
-            let grasps = pipeline::grasp::io::read_grasps_npy(path).map_err(err)?;
-            assert!(grasps.iter().all(|g| g.to_row().iter().all(|v| v.is_finite())), "an accepted grasp is not finite");
-            Ok(())
-        }),
-    });
-}
-
-#[test]
-fn npy_grasps_twin() {
-    let seeds = [1, 3]
-        .map(|rows| pipeline::grasp::npy::encode_f64(&twin::grasp::Array2 { rows, cols: 17, data: grasp_rows(rows) }).unwrap())
-        .to_vec();
-    check(Target {
-        name: "npy_twin",
-        file: Some("grasps.npy"),
-        seeds,
-        text: false,
-        reseal: None,
-        read: Box::new(|_, path| {
-            let grasps = twin::grasp::read_grasps(path).map_err(err)?;
+            let grasps = pipeline::grasp::io::read_grasps(path).map_err(err)?;
             assert!(grasps.iter().all(|g| g.to_row().iter().all(|v| v.is_finite())), "an accepted grasp is not finite");
             Ok(())
         }),

@@ -14,7 +14,7 @@ pub enum TwinError {
         /// The underlying error.
         error: std::io::Error,
     },
-    /// A grasp or trajectory file is malformed.
+    /// A trajectory or configuration file is malformed.
     #[error("{path}: {message}")]
     Parse {
         /// The file concerned.
@@ -42,7 +42,7 @@ pub enum TwinError {
         /// Row of the grasp.
         index: usize,
         /// The id it names.
-        object_id: i64,
+        object_id: u32,
         /// The ids the scene has.
         known: Vec<u16>,
     },

@@ -143,8 +143,8 @@ impl ModelIndex {
     }
 
     /// Index of a scene object id in the scene's object list.
-    pub(crate) fn object_index(&self, id: i64) -> Option<usize> {
-        self.object_ids.iter().position(|&o| o as i64 == id)
+    pub(crate) fn object_index(&self, id: u32) -> Option<usize> {
+        self.object_ids.iter().position(|&o| o as u32 == id)
     }
 
     /// What (`desk` or `object_<id>`) the first of `data`'s contacts closer than `distance` (m)

@@ -6,7 +6,8 @@
 //! - [`collision`]: the objects' convex decompositions and mass properties;
 //! - [`ur3e`]: the arm's published kinematics and limits, FK and closed-form IK;
 //! - [`gripper`]: the 2F-85's figures and how its linkage is modelled;
-//! - [`grasp`]: graspnetAPI grasps and their `.npy` / `.json` files;
+//! - grasps are [`pipeline::grasp::Grasp`] (graspnetAPI's row), read with
+//!   [`pipeline::grasp::io::read_grasps`];
 //! - [`sim`]: the trial sequence, outcomes, and parallel trials ([`sim::Twin::run_all`]);
 //! - [`plan`]: IK, approach and lift paths and the collision-checked transit of the arm;
 //! - [`trial`]: the trial's parameters ([`TrialConfig`]: timing, distances, thresholds);
@@ -17,7 +18,7 @@
 //! ```no_run
 //! let scene = scenes::SceneSpec::load("tiny")?.resolve()?;
 //! let twin = twin::Twin::new(&scene, &twin::ModelOptions::default())?;
-//! let grasps = twin::grasp::read_grasps(std::path::Path::new("grasps.npy"))?;
+//! let grasps = pipeline::grasp::io::read_grasps(std::path::Path::new("grasps.npy"))?;
 //! for (result, _) in twin.run_all(&grasps, 0)? {
 //!     println!("grasp {}: {:?}", result.grasp_index, result.outcome);
 //! }
@@ -26,7 +27,6 @@
 #![warn(missing_docs)]
 pub mod collision;
 pub mod error;
-pub mod grasp;
 pub mod gripper;
 mod index;
 pub mod model;
@@ -37,8 +37,8 @@ pub mod trial;
 pub mod ur3e;
 
 pub use error::{Result, TwinError};
-pub use grasp::Grasp;
 pub use model::{ArmPlacement, Mode, ModelOptions};
+pub use pipeline::grasp::Grasp;
 pub use plan::ArmKinematics;
 pub use sim::{Outcome, TrialResult, Twin};
 pub use trial::TrialConfig;

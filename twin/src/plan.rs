@@ -12,7 +12,6 @@
 //! joint-space move from home, and one through a hover pose above the pre-grasp (the gripper's
 //! lowest point [`TrialConfig::hover_clearance`] above the tallest object), from which the
 //! gripper descends straight down.
-use crate::grasp::Grasp;
 use crate::gripper as g;
 use crate::index::ModelIndex;
 use crate::model::ArmPlacement;
@@ -20,6 +19,7 @@ use crate::trial::TrialConfig;
 use crate::ur3e;
 use glam::{DMat4, DVec3};
 use mujoco_rs::prelude::*;
+use pipeline::grasp::Grasp;
 
 /// A planned arm motion for one grasp: joint paths (rad) from home to the pre-grasp, along the
 /// approach and along the lift.
@@ -249,9 +249,10 @@ pub(crate) fn interp_path(path: &[[f64; 6]], u: f64) -> [f64; 6] {
 
 /// The pre-grasp, grasp and lift poses of the gripper (world from gripper) of a trial of `grasp`.
 pub(crate) fn trial_poses(grasp: &Grasp, trial: &TrialConfig) -> (DMat4, DMat4, DMat4) {
-    let wfg = g::world_from_gripper(&grasp.rotation, grasp.translation, grasp.depth);
+    let (rotation, translation) = grasp.frame_f64();
+    let wfg = g::world_from_gripper(&rotation, translation, grasp.depth as f64);
     let mut pre = wfg;
-    pre.w_axis = (wfg.w_axis.truncate() - trial.approach_distance * grasp.approach()).extend(1.0);
+    pre.w_axis = (wfg.w_axis.truncate() - trial.approach_distance * rotation.x_axis).extend(1.0);
     let mut lift = wfg;
     lift.w_axis = (wfg.w_axis.truncate() + trial.lift_height * DVec3::Z).extend(1.0);
     (pre, wfg, lift)

@@ -34,7 +34,6 @@
 //! Each trial resets its `MjData` completely, so a trial's result does not depend on which
 //! thread ran it or what ran before: trials are deterministic.
 use crate::error::{Result, TwinError};
-use crate::grasp::Grasp;
 use crate::gripper as g;
 use crate::index::{ModelIndex, Owner};
 use crate::model::{self, Mode, ModelOptions, names};
@@ -45,6 +44,7 @@ use crate::trial::TrialConfig;
 use crate::ur3e;
 use glam::{DMat3, DMat4, DQuat, DVec3};
 use mujoco_rs::prelude::*;
+use pipeline::grasp::Grasp;
 use rayon::prelude::*;
 use scenes::ResolvedScene;
 use serde::{Deserialize, Serialize};
@@ -206,7 +206,7 @@ impl Twin {
         })?;
         let c = &self.trial;
         let (pre, wfg, lift) = trial_poses(grasp, c);
-        let open_closure = g::closure_for_width(c.preshape_opening(grasp.width).unwrap_or(g::STROKE));
+        let open_closure = g::closure_for_width(c.preshape_opening(grasp.width as f64).unwrap_or(g::STROKE));
         let mut result = TrialResult {
             grasp_index: index,
             object_id: self.ix.object_ids[target],

@@ -1,6 +1,6 @@
 //! End-to-end tests of the twin: model loading and stepping, resting objects, and the grasp
 //! outcomes of issue 3 on a cup whose geometry is known.
-use glam::{DMat3, DVec3, Quat, Vec3};
+use glam::{DVec3, Mat3, Quat, Vec3};
 use scenes::glassware::{CylindricalCup, Glassware};
 use scenes::{Pose, ResolvedScene, SceneObject, SceneSpec, Shape};
 use twin::collision::Decomposition;
@@ -31,19 +31,22 @@ fn cup_scene() -> ResolvedScene {
 /// A top-down antipodal grasp on the cup from its true geometry: approach straight down,
 /// closing along world y across the diameter, grasp point 15 mm under the rim, fingertips 20 mm
 /// past it, width = the outer diameter there.
-fn top_down_grasp(offset_x: f64, width: Option<f64>) -> Grasp {
-    let x = DVec3::NEG_Z;
-    let y = DVec3::Y;
-    let z_grasp = CUP.height as f64 - 0.015;
-    let r = CUP.radius_bottom as f64 + (CUP.radius_top - CUP.radius_bottom) as f64 * z_grasp / CUP.height as f64;
+fn top_down_grasp(offset_x: f32, width: Option<f32>) -> Grasp {
+    let x = Vec3::NEG_Z;
+    let y = Vec3::Y;
+    let z_grasp = CUP.height - 0.015;
+    let r = CUP.radius_bottom + (CUP.radius_top - CUP.radius_bottom) * z_grasp / CUP.height;
     Grasp {
         score: 1.0,
         width: width.unwrap_or(2.0 * r),
         height: 0.022,
         depth: 0.02,
-        rotation: DMat3::from_cols(x, y, x.cross(y)),
-        translation: CUP_AT.as_dvec3() + DVec3::new(offset_x, 0.0, z_grasp),
+        rotation: Mat3::from_cols(x, y, x.cross(y)),
+        translation: CUP_AT + Vec3::new(offset_x, 0.0, z_grasp),
         object_id: 1,
+        mu_min: 0.1,
+        contacts: [Vec3::ZERO; 2],
+        contact_normals: [Vec3::ZERO; 2],
     }
 }
 
@@ -181,7 +184,7 @@ fn grasp_out_of_reach_is_unreachable() {
     let scene = cup_scene();
     let twin = Twin::new(&scene, &opts(Mode::Arm)).unwrap();
     let mut g = top_down_grasp(0.0, None);
-    g.translation = DVec3::new(0.9, 0.0, 0.1);
+    g.translation = Vec3::new(0.9, 0.0, 0.1);
     let r = run(&twin, &g);
     assert_eq!(r.outcome, Outcome::Unreachable);
     assert_eq!(r.steps, 0);
@@ -290,8 +293,8 @@ fn a_neighbour_between_home_and_the_grasp_is_never_touched() {
     // Approach along +x, 2 cm open, to a point beside the cup: 10 cm back the fingers are
     // inside the box.
     let mut g = top_down_grasp(0.0, Some(0.02));
-    g.translation = DVec3::new(0.03, 0.03, 0.08);
-    g.rotation = DMat3::from_cols(DVec3::X, DVec3::Y, DVec3::Z);
+    g.translation = Vec3::new(0.03, 0.03, 0.08);
+    g.rotation = Mat3::IDENTITY;
     let r = run(&floating, &g);
     assert_eq!(r.outcome, Outcome::TransitCollision, "{r:?}");
     assert_eq!(r.steps, 0);
@@ -323,7 +326,7 @@ fn grasps_the_grasp_stage_passes_do_not_collide_in_the_twin() {
     let (pass, refused): (Vec<_>, Vec<_>) = candidates.iter().partition(|g| grasp::executable(&crowded, g, &cfg));
     assert!(pass.len() >= 5 && refused.len() >= 5, "{} pass, {} refused", pass.len(), refused.len());
     let twin = Twin::new(&scene, &opts(Mode::Floating)).unwrap();
-    let outcome = |g: &grasp::Grasp| run(&twin, &Grasp::from_row(&g.to_row(), 0).unwrap());
+    let outcome = |g: &Grasp| run(&twin, g);
     for g in &pass {
         let r = outcome(g);
         assert!(!matches!(r.outcome, Outcome::Collision | Outcome::TransitCollision), "{g:?}: {r:?}");

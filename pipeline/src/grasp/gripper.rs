@@ -24,11 +24,17 @@
 //! # The 17-column row
 //! `[score, width, height, depth, R00, R01, R02, R10, R11, R12, R20, R21, R22, tx, ty, tz, object_id]`
 //! with R row-major (graspnetAPI `GraspGroup.grasp_group_array`).
-use glam::{Mat3, Vec3};
+use glam::{DMat3, DVec3, Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Number of columns of graspnetAPI's grasp array (`GRASP_ARRAY_LEN`).
 pub const GRASP_ARRAY_LEN: usize = 17;
+
+/// Widest opening a grasp row read from a file may have, m (wider than any parallel gripper).
+pub const MAX_ROW_WIDTH: f64 = 0.5;
+
+/// Deepest reach past the grasp point a grasp row read from a file may have, m.
+pub const MAX_ROW_DEPTH: f64 = 0.2;
 
 /// Largest |coordinate| of a grasp translation read from a file, m: a grasp farther from the
 /// world origin than this lies in no scene (a desk is a metre across).
@@ -153,6 +159,14 @@ impl Grasp {
     pub fn to_world(&self, p_gripper: Vec3) -> Vec3 {
         self.rotation * p_gripper + self.translation
     }
+    /// `world_from_gripper` in f64: the rotation (re-orthonormalised: x kept, y made orthogonal
+    /// to it, z = x × y) and the grasp point (world frame, m), for simulation and kinematics.
+    pub fn frame_f64(&self) -> (DMat3, DVec3) {
+        let r = self.rotation.as_dmat3();
+        let x = r.x_axis.normalize();
+        let y = (r.y_axis - x * x.dot(r.y_axis)).normalize();
+        (DMat3::from_cols(x, y, x.cross(y)), self.translation.as_dvec3())
+    }
     /// The graspnetAPI 17-column row (R row-major). The score is written rounded to 1e-6 (an
     /// f32 holds about 7 digits), so that 1.1 − 0.1 is stored as 1.0, not 1.0000000149.
     pub fn to_row(&self) -> [f64; GRASP_ARRAY_LEN] {
@@ -180,8 +194,9 @@ impl Grasp {
     }
     /// A grasp from a graspnetAPI row. Fields the row lacks (μ_min, contacts) are derived or
     /// zero: μ_min = 1.1 − score. Rejects values not finite in f32, a negative width, height or
-    /// depth, a translation farther than [`MAX_GRASP_DISTANCE`] from the origin, a negative object
-    /// id and a rotation that is not orthonormal (tolerance 1e-3).
+    /// depth, a width over [`MAX_ROW_WIDTH`] or a depth over [`MAX_ROW_DEPTH`], a translation
+    /// farther than [`MAX_GRASP_DISTANCE`] from the origin, an object id that is not a
+    /// non-negative integer and a rotation that is not proper orthonormal (tolerance 1e-3).
     pub fn from_row(row: &[f64]) -> crate::Result<Grasp> {
         if row.len() != GRASP_ARRAY_LEN {
             return Err(crate::PipelineError::invalid(
@@ -195,6 +210,14 @@ impl Grasp {
         if let Some(i) = (1..4).find(|&i| row[i] < 0.0) {
             let name = ["width", "height", "depth"][i - 1];
             return Err(crate::PipelineError::invalid("grasp row", format!("{name} (column {i}) {} m is negative", row[i])));
+        }
+        for (i, name, max) in [(1, "width", MAX_ROW_WIDTH), (3, "depth", MAX_ROW_DEPTH)] {
+            if row[i] > max {
+                return Err(crate::PipelineError::invalid(
+                    "grasp row",
+                    format!("{name} (column {i}) {} m is over {max} m", row[i]),
+                ));
+            }
         }
         if let Some(i) = (13..16).find(|&i| row[i].abs() > MAX_GRASP_DISTANCE) {
             return Err(crate::PipelineError::invalid(
@@ -211,8 +234,11 @@ impl Grasp {
                 format!("rotation is not a proper orthonormal matrix (|RᵀR − I| = {err})"),
             ));
         }
-        if row[16] < 0.0 || row[16] > u32::MAX as f64 {
-            return Err(crate::PipelineError::invalid("grasp row", format!("object id {} out of range", row[16])));
+        if row[16] < 0.0 || row[16] > u32::MAX as f64 || row[16].fract() != 0.0 {
+            return Err(crate::PipelineError::invalid(
+                "grasp row",
+                format!("object_id (column 16) {} is not a non-negative integer", row[16]),
+            ));
         }
         Ok(Grasp {
             score: f(0),
@@ -221,7 +247,7 @@ impl Grasp {
             depth: f(3),
             rotation,
             translation: Vec3::new(f(13), f(14), f(15)),
-            object_id: row[16].round() as u32,
+            object_id: row[16] as u32,
             mu_min: 1.1 - f(0),
             contacts: [Vec3::ZERO; 2],
             contact_normals: [Vec3::ZERO; 2],
@@ -299,12 +325,41 @@ mod tests {
             (15, -2e3, "translation (column 15)"),
             (14, 1e300, "column 14"),
             (1, -0.01, "width (column 1)"),
+            (1, 0.6, "width (column 1)"),
+            (3, 0.3, "depth (column 3)"),
+            (16, 1.5, "object_id (column 16)"),
+            (16, -1.0, "object_id (column 16)"),
         ] {
             let mut bad = row;
             bad[col] = v;
             let e = Grasp::from_row(&bad).unwrap_err().to_string();
             assert!(e.contains(says), "{col}: {e}");
         }
+    }
+
+    #[test]
+    fn the_f64_frame_is_re_orthonormalised_about_the_approach() {
+        let r = rotation_from_approach(Vec3::new(0.3, -0.2, -0.9), 0.4);
+        // A rotation as a float32 file carries it: off by up to 1e-4 from orthonormal.
+        let skewed = Mat3::from_cols(r.x_axis * 1.0001, r.y_axis + 1e-4 * r.x_axis, r.z_axis);
+        let g = Grasp {
+            score: 1.0,
+            width: 0.05,
+            height: 0.02,
+            depth: 0.02,
+            rotation: skewed,
+            translation: Vec3::ZERO,
+            object_id: 0,
+            mu_min: 0.1,
+            contacts: [Vec3::ZERO; 2],
+            contact_normals: [Vec3::ZERO; 2],
+        };
+        let (f, t) = g.frame_f64();
+        assert!((f.transpose() * f - DMat3::IDENTITY).to_cols_array().iter().all(|v| v.abs() < 1e-12));
+        assert!((f.determinant() - 1.0).abs() < 1e-12);
+        assert!(f.x_axis.dot(r.x_axis.as_dvec3()) > 1.0 - 1e-9, "the approach is kept");
+        assert!(f.y_axis.dot(r.y_axis.as_dvec3()) > 1.0 - 1e-7);
+        assert_eq!(t, DVec3::ZERO);
     }
 
     #[test]
