@@ -4,11 +4,13 @@
 //!
 //! # Sequence
 //! Arm mode: home → pre-grasp (a transit planned in joint space and checked for collisions of
-//! the arm and the gripper, see [`crate::plan`]) → approach (Cartesian straight line of
+//! the arm and the gripper, see [`crate::plan`], lasting [`TrialConfig::transit_time_factor`]
+//! times the joints' speed-limited travel time) → approach (Cartesian straight line of
 //! [`TrialConfig::approach_distance`] along the approach axis in
 //! [`TrialConfig::approach_time`]) → settle ([`TrialConfig::pre_close_settle`]) → close (the
 //! gripper opened to the grasp width + [`TrialConfig::preshape_margin`] beforehand, closing at
-//! the 2F-85's maximum speed until the pads stop on the object) → lift
+//! the 2F-85's maximum speed until the pads stop on the object, at most a full stroke's time +
+//! [`TrialConfig::close_time_margin`]) → lift
 //! ([`TrialConfig::lift_height`] straight up in [`TrialConfig::lift_time`]) → hold
 //! ([`TrialConfig::hold_time`]). Floating mode: the same from the pre-grasp on, the gripper
 //! carried by a mocap body.
@@ -24,7 +26,8 @@
 //!   [`TrialConfig::push_distance`].
 //! - `empty`: after closing, the two pads do not both touch the target.
 //! - `slipped`: the target was held after closing but is not held (both pads touching, raised
-//!   by at least half the lift) at the end of the hold.
+//!   by at least [`TrialConfig::success_lift_fraction`] of the lift) at the end of the hold (a
+//!   hold ends early once the target has been off a pad for [`TrialConfig::contact_loss_time`]).
 //! - `success`: otherwise.
 //!
 //! Independently of the outcome, a trial in which any object moves faster than
@@ -285,7 +288,7 @@ impl Twin {
                     arc.push(arc[arc.len() - 1] + ur3e::travel_time(&w[0], &w[1]));
                 }
                 let total = arc[arc.len() - 1];
-                (arc, (2.0 * total).max(c.min_transit))
+                (arc, (c.transit_time_factor * total).max(c.min_transit))
             }
             None => (Vec::new(), 0.0),
         };
@@ -348,7 +351,7 @@ impl Twin {
         // Phase 3: close at the gripper's speed until the pads stop on the target.
         let mut setpoint = open_closure;
         let mut still = 0.0;
-        let max_close = (g::STROKE - open_closure) / g::CLOSING_SPEED + 0.3;
+        let max_close = (g::STROKE - open_closure) / g::CLOSING_SPEED + c.close_time_margin;
         let mut t_close = 0.0;
         let mut prev_closure = data.qpos()[self.ix.finger_qpos[0]] + data.qpos()[self.ix.finger_qpos[1]];
         while t_close < max_close {
@@ -391,11 +394,11 @@ impl Twin {
                 None => self.set_mocap(data, grasp_p + c.lift_height * u * DVec3::Z, pre_q),
             }
             step(data, &mut traj);
-            // Stop early once the target has clearly left the pads for 0.1 s.
+            // Stop early once the target has clearly left the pads for the contact-loss time.
             let (l, r) = self.ix.pad_forces(data, target);
             if l <= 0.0 || r <= 0.0 {
                 lost += dt;
-                if lost > 0.1 {
+                if lost > c.contact_loss_time {
                     break;
                 }
             } else {
@@ -405,8 +408,11 @@ impl Twin {
         let (l, r) = self.ix.pad_forces(data, target);
         result.final_grip_force = l + r;
         result.lift_height = data.xipos()[self.ix.object_body[target]][2] - target_z0;
-        result.outcome =
-            if l > 0.0 && r > 0.0 && result.lift_height > 0.5 * c.lift_height { Outcome::Success } else { Outcome::Slipped };
+        result.outcome = if l > 0.0 && r > 0.0 && result.lift_height > c.success_lift_fraction * c.lift_height {
+            Outcome::Success
+        } else {
+            Outcome::Slipped
+        };
         Ok((self.finish(data, result, steps, max_speed), traj))
     }
 

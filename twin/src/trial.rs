@@ -15,7 +15,8 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrialConfig {
-    /// Lift height after closing, m; a trial succeeds when the target rose by half of it.
+    /// Lift height after closing, m; a trial succeeds when the target rose by
+    /// [`Self::success_lift_fraction`] of it.
     pub lift_height: f64,
     /// Hold time after the lift, s.
     pub hold_time: f64,
@@ -54,6 +55,17 @@ pub struct TrialConfig {
     pub approach_distance: f64,
     /// Extra opening beyond the grasp width while approaching, m (half of it a side).
     pub preshape_margin: f64,
+    /// Fraction of [`Self::lift_height`] the target must have risen at the end of the hold
+    /// (with both pads still touching it) for a success.
+    pub success_lift_fraction: f64,
+    /// Time the target may be off a pad during the lift and hold before the trial stops early
+    /// (and is judged then), s.
+    pub contact_loss_time: f64,
+    /// Transit duration as a multiple of the joints' speed-limited travel time along the
+    /// transit path (at least [`Self::min_transit`]).
+    pub transit_time_factor: f64,
+    /// How long the close may run beyond a full stroke at the 2F-85's closing speed, s.
+    pub close_time_margin: f64,
 }
 
 impl Default for TrialConfig {
@@ -76,6 +88,10 @@ impl Default for TrialConfig {
             min_transit: 0.4,
             approach_distance: g::APPROACH_DISTANCE,
             preshape_margin: g::PRESHAPE_MARGIN,
+            success_lift_fraction: 0.5,
+            contact_loss_time: 0.1,
+            transit_time_factor: 2.0,
+            close_time_margin: 0.3,
         }
     }
 }
@@ -93,7 +109,7 @@ impl TrialConfig {
     pub fn validate(&self) -> Result<()> {
         use Low::{Closed, Open};
         let pi = std::f64::consts::PI;
-        let fields: [(&str, f64, Low, f64, f64, &str); 17] = [
+        let fields: [(&str, f64, Low, f64, f64, &str); 21] = [
             ("lift_height", self.lift_height, Open, 0.0, 1.0, "m"),
             ("hold_time", self.hold_time, Closed, 0.0, 60.0, "s"),
             ("collision_force", self.collision_force, Open, 0.0, 1000.0, "N"),
@@ -111,6 +127,10 @@ impl TrialConfig {
             ("min_transit", self.min_transit, Open, 0.0, 60.0, "s"),
             ("approach_distance", self.approach_distance, Closed, 0.0, 0.5, "m"),
             ("preshape_margin", self.preshape_margin, Closed, 0.0, g::STROKE, "m"),
+            ("success_lift_fraction", self.success_lift_fraction, Open, 0.0, 1.0, ""),
+            ("contact_loss_time", self.contact_loss_time, Closed, 0.0, 10.0, "s"),
+            ("transit_time_factor", self.transit_time_factor, Closed, 1.0, 100.0, ""),
+            ("close_time_margin", self.close_time_margin, Closed, 0.0, 10.0, "s"),
         ];
         for (name, v, low, lo, hi, unit) in fields {
             let what = || format!("trial config field `{name}`");
@@ -122,7 +142,8 @@ impl TrialConfig {
                 Closed => (v >= lo, '['),
             };
             if !above || v > hi {
-                return Err(TwinError::invalid(what(), format!("{v} {unit} is outside {bracket}{lo}, {hi}] {unit}")));
+                let u = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+                return Err(TwinError::invalid(what(), format!("{v}{u} is outside {bracket}{lo}, {hi}]{u}")));
             }
         }
         Ok(())
@@ -175,5 +196,8 @@ mod tests {
         let e = TrialConfig { hold_time: f64::NAN, ..TrialConfig::default() }.validate().unwrap_err().to_string();
         assert_eq!(e, "invalid trial config field `hold_time`: NaN is not finite");
         TrialConfig { hold_time: 0.0, transit_clearance: 0.0, ..TrialConfig::default() }.validate().unwrap();
+        // A transit faster than the joints' speed limits allow is refused.
+        let e = TrialConfig { transit_time_factor: 0.5, ..TrialConfig::default() }.validate().unwrap_err().to_string();
+        assert!(e.contains("`transit_time_factor`: 0.5 is outside [1, 100]"), "{e}");
     }
 }
