@@ -1,15 +1,17 @@
 //! The stages every method shares after its cloud source: voxel down-sampling and segmentation
 //! (per source: methods of one source share them), completion (where the method completes), the
-//! `match` with the truth, grasp prediction and execution in the twin; then the evaluation
-//! ([`crate::join::evaluate_method`]). Each stage is the `glassgrasp` command a user would type.
+//! `match` with the truth, grasp prediction (the method's [`crate::registry::GraspPredictor`]) and
+//! execution in the twin; then the evaluation ([`crate::join::evaluate_method`]). The built-in
+//! stages run typed `glassgrasp` commands ([`crate::job::StageCall`]) a user can rerun by hand.
 use crate::cache;
 use crate::cmd_twin::OutcomesFile;
-use crate::grasp_eval::GraspEvalFile;
-use crate::job::{SceneJob, args, path_arg};
+use crate::grasp_eval::{GraspEval, GraspEvalFile};
+use crate::job::{SceneJob, StageCall, path_arg};
 use crate::join::{MatchFile, evaluate_method, executable_top_k, match_segments, reference_surfaces};
 use crate::layout;
-use crate::registry::{Completion, MethodSpec, SceneInputs};
+use crate::registry::{Completion, GraspInputs, MethodSpec, SceneInputs};
 use crate::results::MethodResult;
+use crate::{cmd_complete, cmd_segment, cmd_twin};
 use anyhow::Context;
 use glam::Vec3;
 use pipeline::cloud::{PlyEncoding, read_ply, write_ply};
@@ -123,24 +125,11 @@ fn after_cloud(
     let mut outcomes = Vec::new();
     if matched.objects.iter().any(|(s, _, _)| s.is_some()) {
         let grasp_name = layout::method_stage(&spec.name, "grasp");
-        let mut a = args(&[
-            "grasp",
-            "--cloud",
-            &path_arg(&grasp_cloud)?,
-            "--segments",
-            &path_arg(&match_dir)?,
-            "--truth",
-            &path_arg(&inputs.scene_json)?,
-            "--out",
-            "{dir}",
-        ]);
-        if let Some(s) = job.config.grasp.seeds_per_object {
-            a.extend(args(&["--seeds-per-object", &s.to_string()]));
-        }
-        let grasp_key = job.commands(&grasp_name, &["bench::cmd_grasp"], &match_key, &[a])?;
+        let grasp = GraspInputs { cloud: &grasp_cloud, segments: &match_dir, match_key: &match_key };
+        let grasp_key = spec.predictor.run(job, &grasp_name, inputs, &grasp)?;
         record_time(job, &grasp_name, stage_s);
         let grasp_dir = job.dir.join(&grasp_name);
-        grasp_eval = Some(GraspEvalFile::read_from(&grasp_dir)?.evaluation);
+        grasp_eval = Some(grasp_evaluation(&grasp_dir, scene)?);
         let twin_name = execute(job, inputs, &spec.name, &grasp_dir, &grasp_key)?;
         record_time(job, &twin_name, stage_s);
         let outcomes_path = job.dir.join(&twin_name).join("outcomes.json");
@@ -150,6 +139,16 @@ fn after_cloud(
     }
     let grasp_points = read_ply(&grasp_cloud)?;
     evaluate_method(&spec.name, scene, surfaces, &grasp_points, &matched, grasp_eval.as_ref(), &outcomes, job.config.grasp.top_k)
+}
+
+/// The grasp stage's evaluation on the true meshes: its `grasp_eval.json`, or, for a predictor
+/// that writes none, its grasps scored here (graspnetAPI's gripper and AP@50).
+fn grasp_evaluation(grasp_dir: &Path, scene: &scenes::ResolvedScene) -> anyhow::Result<GraspEval> {
+    if GraspEvalFile::path_in(grasp_dir).is_file() {
+        return Ok(GraspEvalFile::read_from(grasp_dir)?.evaluation);
+    }
+    let grasps = pipeline::grasp::io::read_grasps(&grasp_dir.join("grasps.npy"))?;
+    crate::grasp_eval::evaluate(scene, &grasps, &pipeline::grasp::Gripper::graspnet(), crate::grasp_eval::AP_TOP_K)
 }
 
 /// The segment stage of a source's voxel cloud (`[segment]`, `[pose]`); returns its name and key.
@@ -163,24 +162,28 @@ fn segment(
     let config = job.config;
     let name = layout::method_stage(source, "segment");
     let configs = (serde_json::to_string(&config.segment)?, serde_json::to_string(&config.pose)?);
-    let line = args(&[
-        "segment",
-        "--cloud",
-        &path_arg(cloud_path)?,
-        "--out",
-        "{dir}",
-        "--seed",
-        &inputs.scene.seed.to_string(),
-        "--config",
-        "{dir}/segment_config.json",
-        "--pose-config",
-        "{dir}/pose_config.json",
-    ]);
-    let key = job.stage(&name, &["bench::cmd_segment"], &format!("{cloud_key}|{}|{configs:?}", line.join(" ")), |dir| {
+    let dir = job.stage_dir(&name);
+    let call = StageCall::Segment(cmd_segment::Args {
+        cloud: cloud_path.to_path_buf(),
+        out: dir.clone(),
+        seed: inputs.scene.seed,
+        config: Some(dir.join("segment_config.json")),
+        pose_config: Some(dir.join("pose_config.json")),
+        ..Default::default()
+    });
+    let write_configs = |dir: &Path| {
         scenes::mesh::write_atomic(&dir.join("segment_config.json"), configs.0.as_bytes())?;
         scenes::mesh::write_atomic(&dir.join("pose_config.json"), configs.1.as_bytes())?;
-        crate::job::run_in(&line, dir)
-    })?;
+        Ok(())
+    };
+    let key = job.commands_with(
+        &name,
+        &["bench::cmd_segment"],
+        &format!("{cloud_key}|{configs:?}"),
+        vec![call],
+        write_configs,
+        |_| Ok(()),
+    )?;
     Ok((name, key))
 }
 
@@ -195,22 +198,16 @@ fn complete(
 ) -> anyhow::Result<(String, String, HashMap<usize, PathBuf>)> {
     let name = layout::method_stage(method, "complete");
     let prior_bytes = std::fs::read(&completion.prior).with_context(|| format!("reading {}", completion.prior.display()))?;
-    let classes: Vec<&str> = completion.classes.iter().map(|c| c.name()).collect();
-    let line = args(&[
-        "complete",
-        "--segments",
-        &path_arg(seg_dir)?,
-        "--prior",
-        &path_arg(&completion.prior)?,
-        "--out",
-        "{dir}",
-        "--cloud",
-        &path_arg(cloud_path)?,
-        "--classes",
-        &classes.join(","),
-    ]);
+    let call = StageCall::Complete(cmd_complete::Args {
+        segments: seg_dir.to_path_buf(),
+        prior: completion.prior.clone(),
+        out: job.stage_dir(&name),
+        cloud: Some(cloud_path.to_path_buf()),
+        classes: completion.classes.clone(),
+        ..Default::default()
+    });
     let key =
-        job.commands(&name, &["bench::cmd_complete"], &format!("{seg_key}|{}", cache::key_of_bytes(&prior_bytes)), &[line])?;
+        job.commands(&name, &["bench::cmd_complete"], &format!("{seg_key}|{}", cache::key_of_bytes(&prior_bytes)), vec![call])?;
     let dir = job.dir.join(&name);
     let completed = CompletionFile::read_from(&dir)?.completed().map(|o| (o.segment, dir.join(&o.ply))).collect();
     Ok((name, key, completed))
@@ -225,21 +222,16 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
     let (top_k, mode, max_z) = (job.config.grasp.top_k, job.config.twin.mode, job.config.twin.approach_max_z);
     let trial = job.config.twin.trial;
     let trial_json = serde_json::to_string_pretty(&trial)?;
-    let line = args(&[
-        "twin",
-        "run",
-        "--scene",
-        &path_arg(&inputs.scene_json)?,
-        "--grasps",
-        "{dir}/grasps.npy",
-        "--mode",
-        mode.name(),
-        "--trial-config",
-        "{dir}/trial_config.json",
-        "--out",
-        "{dir}/outcomes.json",
-    ]);
-    let inputs_key = format!("{grasp_key}|{top_k}|{max_z}|{trial_json}|{}", line.join(" "));
+    let dir = job.stage_dir(&name);
+    let run = cmd_twin::RunArgs {
+        common: cmd_twin::Common { scene: path_arg(&inputs.scene_json)?, mode, vhacd: false },
+        grasps: dir.join("grasps.npy"),
+        trial_config: Some(dir.join("trial_config.json")),
+        out: dir.join("outcomes.json"),
+        ..Default::default()
+    };
+    let line = crate::job::shell_line(&crate::argv::ToArgv::to_argv(&run));
+    let inputs_key = format!("{grasp_key}|{top_k}|{max_z}|{trial_json}|{line}");
     job.stage(&name, &["bench::cmd_twin", "bench::join"], &inputs_key, |dir| {
         let all = pipeline::grasp::io::read_grasps(&grasp_dir.join("grasps.npy"))?;
         let arm =
@@ -250,7 +242,8 @@ fn execute(job: &mut SceneJob, inputs: &SceneInputs, method: &str, grasp_dir: &P
         }
         pipeline::grasp::io::write_grasps_npy(&dir.join("grasps.npy"), &chosen)?;
         scenes::mesh::write_atomic(&dir.join("trial_config.json"), trial_json.as_bytes())?;
-        crate::job::run_in(&line, dir)
+        StageCall::Twin(run).run()?;
+        crate::job::write_commands(dir, std::slice::from_ref(&line))
     })?;
     Ok(name)
 }

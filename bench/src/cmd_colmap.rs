@@ -33,32 +33,32 @@ fn at<T: Copy>(list: &[T], t: f32) -> Option<T> {
 }
 
 /// Arguments of `glassgrasp colmap`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// The capture: a `transforms.json` whose `file_path`s point at the images.
     #[arg(long)]
-    data: PathBuf,
+    pub data: PathBuf,
     /// Output folder (database, models, logs, points.ply, colmap.json).
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// The `colmap` program.
     #[arg(long, default_value = "colmap")]
-    colmap: PathBuf,
+    pub colmap: PathBuf,
     /// Threads for COLMAP's CPU steps.
     #[arg(long, default_value_t = 2)]
-    threads: usize,
+    pub threads: usize,
     /// Longest image side COLMAP extracts features at, px.
     #[arg(long, default_value_t = 3200)]
-    max_image_size: u32,
+    pub max_image_size: u32,
     /// SIFT features per image.
     #[arg(long, default_value_t = 8192)]
-    max_features: u32,
+    pub max_features: u32,
     /// Never run dense stereo, even where COLMAP has CUDA.
     #[arg(long)]
-    no_dense: bool,
+    pub no_dense: bool,
     /// Render folder with `scene.json` (and `meshes/`): compare the cloud with the true surfaces.
     #[arg(long)]
-    truth: Option<PathBuf>,
+    pub truth: Option<PathBuf>,
 }
 
 /// One COLMAP step in the summary.
@@ -291,4 +291,36 @@ fn evaluate(scene: &ResolvedScene, path: &Path, points: &[Vec3]) -> anyhow::Resu
         });
     }
     Ok(Evaluation { scene: path.to_path_buf(), within_5mm: placement, objects })
+}
+
+/// Every option at its command-line default, the data and output empty (the stage sets them).
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            data: PathBuf::new(),
+            out: PathBuf::new(),
+            colmap: "colmap".into(),
+            threads: 2,
+            max_image_size: 3200,
+            max_features: 8192,
+            no_dense: false,
+            truth: None,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args { data, out, colmap, threads, max_image_size, max_features, no_dense, truth } = self;
+        crate::argv::Argv::new(&["colmap"])
+            .path("--data", data)
+            .path("--out", out)
+            .path("--colmap", colmap)
+            .value("--threads", threads)
+            .value("--max-image-size", max_image_size)
+            .value("--max-features", max_features)
+            .flag("--no-dense", *no_dense)
+            .some_path("--truth", truth.as_deref())
+            .done()
+    }
 }

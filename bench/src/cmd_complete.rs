@@ -22,27 +22,27 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `glassgrasp complete`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// Output folder of `glassgrasp segment` (segmentation.json, objects/).
     #[arg(long)]
-    segments: PathBuf,
+    pub segments: PathBuf,
     /// Shape prior file (e.g. priors/mug.prior).
     #[arg(long)]
-    prior: PathBuf,
+    pub prior: PathBuf,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// The scene cloud the segments came from; when given, `scene.ply` is written with the
     /// completed objects substituted.
     #[arg(long)]
-    cloud: Option<PathBuf>,
+    pub cloud: Option<PathBuf>,
     /// Symmetry classes to complete (`key_region`, `revolute`, `prismatic`, `irregular`).
     #[arg(long, value_delimiter = ',', default_value = "key_region")]
-    classes: Vec<ClassKind>,
+    pub classes: Vec<ClassKind>,
     /// Adam iterations of the latent fit.
     #[arg(long, default_value_t = CompletionConfig::default().iterations)]
-    iterations: usize,
+    pub iterations: usize,
 }
 
 /// Runs the subcommand.
@@ -163,4 +163,33 @@ fn substitute_segment(
         removed[i] = true;
     }
     Ok(())
+}
+
+/// Every option at its command-line default, the paths empty (the stage sets them).
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            segments: PathBuf::new(),
+            prior: PathBuf::new(),
+            out: PathBuf::new(),
+            cloud: None,
+            classes: vec![ClassKind::KeyRegion],
+            iterations: CompletionConfig::default().iterations,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args { segments, prior, out, cloud, classes, iterations } = self;
+        let classes: Vec<&str> = classes.iter().map(|c| c.name()).collect();
+        crate::argv::Argv::new(&["complete"])
+            .path("--segments", segments)
+            .path("--prior", prior)
+            .path("--out", out)
+            .some_path("--cloud", cloud.as_deref())
+            .list("--classes", &classes)
+            .value("--iterations", iterations)
+            .done()
+    }
 }

@@ -34,41 +34,41 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `glassgrasp grasp`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// Scene point cloud (PLY, world frame, m).
     #[arg(long, conflicts_with = "sample")]
-    cloud: Option<PathBuf>,
+    pub cloud: Option<PathBuf>,
     /// Output folder of `glassgrasp segment` (segmentation.json + objects/*.ply).
     #[arg(long, requires = "cloud", conflicts_with = "objects")]
-    segments: Option<PathBuf>,
+    pub segments: Option<PathBuf>,
     /// Per-object clouds (PLY), ids 0, 1, … in order.
     #[arg(long, num_args = 1.., requires = "cloud")]
-    objects: Vec<PathBuf>,
+    pub objects: Vec<PathBuf>,
     /// Sample the clouds from a scene's true meshes (spec, preset name or scene.json).
     #[arg(long)]
-    sample: Option<String>,
+    pub sample: Option<String>,
     /// Points sampled per object with `--sample`.
     #[arg(long, default_value_t = 3000)]
-    points_per_object: usize,
+    pub points_per_object: usize,
     /// Seed of the surface sampling with `--sample`.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
     /// Evaluate against this scene's truth (spec, preset name or scene.json).
     #[arg(long)]
-    truth: Option<String>,
+    pub truth: Option<String>,
     /// Grasp configuration (JSON, fields of `GraspConfig`; missing fields take defaults).
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Seeds per object (overrides the configuration).
     #[arg(long)]
-    seeds_per_object: Option<usize>,
+    pub seeds_per_object: Option<usize>,
     /// K of the AP (graspnetAPI: 50).
-    #[arg(long, default_value_t = 50)]
-    ap_top_k: usize,
+    #[arg(long, default_value_t = grasp_eval::AP_TOP_K)]
+    pub ap_top_k: usize,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
 }
 
 /// A scene from a spec file, a preset name or a `scene.json`.
@@ -341,4 +341,43 @@ fn print_evaluation(eval: &grasp_eval::GraspEval, eval_s: f64) {
 
 fn fmt(v: Option<f64>) -> String {
     v.map(|v| format!("{v:.4}")).unwrap_or_else(|| "-".into())
+}
+
+/// Every option at its command-line default, the output empty (the stage sets it).
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            cloud: None,
+            segments: None,
+            objects: Vec::new(),
+            sample: None,
+            points_per_object: 3000,
+            seed: 0,
+            truth: None,
+            config: None,
+            seeds_per_object: None,
+            ap_top_k: grasp_eval::AP_TOP_K,
+            out: PathBuf::new(),
+        }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args { cloud, segments, objects, sample, points_per_object, seed, truth, config, seeds_per_object, ap_top_k, out } =
+            self;
+        crate::argv::Argv::new(&["grasp"])
+            .some_path("--cloud", cloud.as_deref())
+            .some_path("--segments", segments.as_deref())
+            .paths("--objects", objects)
+            .some("--sample", sample.as_ref())
+            .value("--points-per-object", points_per_object)
+            .value("--seed", seed)
+            .some("--truth", truth.as_ref())
+            .some_path("--config", config.as_deref())
+            .some("--seeds-per-object", *seeds_per_object)
+            .value("--ap-top-k", ap_top_k)
+            .path("--out", out)
+            .done()
+    }
 }

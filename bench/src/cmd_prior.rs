@@ -9,6 +9,7 @@ use pipeline::complete::shapes::PriorShape;
 use pipeline::complete::{CompletionConfig, Prior, PriorConfig, complete, mean_shape, train_prior, training_set};
 use scenes::Pose;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -162,6 +163,26 @@ impl Figures {
 }
 
 /// Figures of the three methods on one split.
+/// The `prior eval --json` report.
+#[derive(Serialize)]
+struct PriorEvalReport {
+    /// The prior file evaluated.
+    prior: String,
+    /// The glass family of the shapes.
+    family: String,
+    /// How the partial views were made.
+    view: PartialViewConfig,
+    /// Seed of the shapes and views.
+    seed: u64,
+    /// Worker threads (the per-object times depend on it).
+    threads: usize,
+    /// The completion's settings.
+    completion: CompletionConfig,
+    /// Figures by split (`in-distribution`, `held-out`), then by method (`partial`,
+    /// `mean_shape`, `completed`).
+    figures: BTreeMap<String, BTreeMap<String, Figures>>,
+}
+
 fn eval_split(
     prior: &Prior,
     shapes: &[PriorShape],
@@ -220,7 +241,7 @@ fn eval(
         ("in-distribution", shapes_cfg.in_distribution_shapes(family, count, seed)?),
         ("held-out", shapes_cfg.held_out_shapes(family, count, seed)?),
     ];
-    let mut table = serde_json::Map::new();
+    let mut table = BTreeMap::new();
     println!(
         "{:<16} {:<10} {:>9} {:>9} {:>9} {:>7} {:>7} {:>8}",
         "split", "method", "acc mm", "comp mm", "CD mm", "F@2mm", "F@5mm", "s/obj"
@@ -234,7 +255,7 @@ fn eval(
             1e3 * view.noise_std
         );
         let figs = eval_split(&prior, shapes, view, &cfg, scenes::rng::hash(seed, &[name.len() as u64]))?;
-        let mut split = serde_json::Map::new();
+        let mut split = BTreeMap::new();
         for (method, f) in ["partial", "mean_shape", "completed"].iter().zip(&figs) {
             println!(
                 "{:<16} {:<10} {:>9.2} {:>9.2} {:>9.2} {:>7.3} {:>7.3} {:>8.2}",
@@ -247,20 +268,20 @@ fn eval(
                 f.fscore_5mm,
                 f.seconds_per_object
             );
-            split.insert(method.to_string(), serde_json::to_value(f)?);
+            split.insert(method.to_string(), f.clone());
         }
-        table.insert(name.to_string(), serde_json::Value::Object(split));
+        table.insert(name.to_string(), split);
     }
     if let Some(path) = json {
-        let doc = serde_json::json!({
-            "prior": prior_path.display().to_string(),
-            "family": family,
-            "view": view,
-            "seed": seed,
-            "threads": rayon::current_num_threads(),
-            "completion": cfg,
-            "figures": table,
-        });
+        let doc = PriorEvalReport {
+            prior: prior_path.display().to_string(),
+            family: family.to_string(),
+            view: view.clone(),
+            seed,
+            threads: rayon::current_num_threads(),
+            completion: cfg,
+            figures: table,
+        };
         pipeline::cloud::ply::write_atomic(path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
     }
     Ok(())

@@ -5,54 +5,54 @@ use scenes::{ResolvedScene, Rig};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `glassgrasp render`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// Scene spec: a TOML file, a preset name (`default`, `tiny`), or a `scene.json`.
     #[arg(long)]
-    scene: String,
+    pub scene: String,
     /// Output folder (scene.json, meshes/, one folder per rig). It must be new or empty, or hold a
     /// render of the same scene without the rigs rendered now (they are added), unless `--force`.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Replace the contents of a non-empty `--out`: the render is written into a fresh folder
     /// beside it that takes its place once complete, so a failed render leaves it as it was.
     #[arg(long)]
-    force: bool,
+    pub force: bool,
     /// Render only the first N views of each rig.
     #[arg(long)]
-    views: Option<usize>,
+    pub views: Option<usize>,
     /// Then render only the views `nerf train --holdout-every K` holds out (their clean references).
     #[arg(long)]
-    holdout_every: Option<usize>,
+    pub holdout_every: Option<usize>,
     /// Image width, px (intrinsics scaled; height follows the aspect unless given).
     #[arg(long)]
-    width: Option<u32>,
+    pub width: Option<u32>,
     /// Image height, px.
     #[arg(long)]
-    height: Option<u32>,
+    pub height: Option<u32>,
     /// Samples per pixel (default: the scene's render settings).
     #[arg(long)]
-    spp: Option<u32>,
+    pub spp: Option<u32>,
     /// Maximum path depth (default: the scene's render settings).
     #[arg(long)]
-    max_depth: Option<u32>,
+    pub max_depth: Option<u32>,
     /// Which rig: `panoramic`, `top_down`, or `all`.
     #[arg(long, default_value = "all")]
-    rig: String,
+    pub rig: String,
     /// Seed: for a spec or preset, the scene's seed (layout and path tracing); for a
     /// `scene.json`, only the path tracer's random numbers (the layout and the recorded seed stay).
     #[arg(long)]
-    seed: Option<u64>,
+    pub seed: Option<u64>,
     /// Also write linear-light EXR images.
     #[arg(long)]
-    exr: bool,
+    pub exr: bool,
     /// Per-sample radiance clamp (0 = off).
     #[arg(long)]
-    clamp: Option<f32>,
+    pub clamp: Option<f32>,
     /// Physically exact caustics (glass blocks shadow rays; noisier) instead of the default
     /// Fresnel-attenuated transparent glass shadows.
     #[arg(long)]
-    exact_caustics: bool,
+    pub exact_caustics: bool,
 }
 
 /// Runs the subcommand.
@@ -203,4 +203,63 @@ pub fn write_out_folder<T>(
     }
     std::fs::remove_dir_all(&old).with_context(|| format!("removing the old contents {}", old.display()))?;
     Ok(result)
+}
+
+/// Every option at its command-line default, the scene and output empty (the stage sets them).
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            scene: String::new(),
+            out: PathBuf::new(),
+            force: false,
+            views: None,
+            holdout_every: None,
+            width: None,
+            height: None,
+            spp: None,
+            max_depth: None,
+            rig: "all".into(),
+            seed: None,
+            exr: false,
+            clamp: None,
+            exact_caustics: false,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args {
+            scene,
+            out,
+            force,
+            views,
+            holdout_every,
+            width,
+            height,
+            spp,
+            max_depth,
+            rig,
+            seed,
+            exr,
+            clamp,
+            exact_caustics,
+        } = self;
+        crate::argv::Argv::new(&["render"])
+            .value("--scene", scene)
+            .path("--out", out)
+            .flag("--force", *force)
+            .some("--views", *views)
+            .some("--holdout-every", *holdout_every)
+            .some("--width", *width)
+            .some("--height", *height)
+            .some("--spp", *spp)
+            .some("--max-depth", *max_depth)
+            .value("--rig", rig)
+            .some("--seed", *seed)
+            .flag("--exr", *exr)
+            .some("--clamp", *clamp)
+            .flag("--exact-caustics", *exact_caustics)
+            .done()
+    }
 }

@@ -17,32 +17,32 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 /// Arguments of `glassgrasp segment`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// Scene point cloud (PLY, any encoding; metres).
     #[arg(long)]
-    cloud: PathBuf,
+    pub cloud: PathBuf,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Seed of the RANSAC plane fit.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
     /// Standard height of the shape prior, m (scale α = h_std / d_max); overrides
     /// `--pose-config`'s (default 0.1).
     #[arg(long)]
-    h_std: Option<f32>,
+    pub h_std: Option<f32>,
     /// Write the per-object PLY files as ASCII instead of binary little endian.
     #[arg(long)]
-    ascii: bool,
+    pub ascii: bool,
     /// Segmentation parameters as JSON (fields of `pipeline::segment::SegmentConfig`, lengths in m;
     /// missing fields take their defaults; `--seed` sets `plane.seed`).
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Pose-estimation parameters as JSON (fields of `pipeline::pose::PoseConfig`; missing fields
     /// take their defaults).
     #[arg(long)]
-    pose_config: Option<PathBuf>,
+    pub pose_config: Option<PathBuf>,
 }
 
 /// Runs the subcommand.
@@ -124,4 +124,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!("wrote {}", SegmentationFile::path_in(&args.out).display());
     Ok(())
+}
+
+/// Every option at its command-line default, the cloud and output empty (the stage sets them).
+impl Default for Args {
+    fn default() -> Self {
+        Args { cloud: PathBuf::new(), out: PathBuf::new(), seed: 0, h_std: None, ascii: false, config: None, pose_config: None }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args { cloud, out, seed, h_std, ascii, config, pose_config } = self;
+        crate::argv::Argv::new(&["segment"])
+            .path("--cloud", cloud)
+            .path("--out", out)
+            .value("--seed", seed)
+            .some("--h-std", *h_std)
+            .flag("--ascii", *ascii)
+            .some_path("--config", config.as_deref())
+            .some_path("--pose-config", pose_config.as_deref())
+            .done()
+    }
 }

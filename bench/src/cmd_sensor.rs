@@ -35,38 +35,38 @@ pub enum ModelArg {
 }
 
 /// Arguments of `glassgrasp sensor`.
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct Args {
     /// Scene spec: a TOML file, a preset name (`default`, `tiny`), or a `scene.json`.
     #[arg(long)]
-    scene: String,
+    pub scene: String,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Sensor model.
     #[arg(long, value_enum, default_value = "structured-light")]
-    model: ModelArg,
+    pub model: ModelArg,
     /// Rig whose cameras the sensor is placed at (the paper's camera is the fixed `top_down`).
     #[arg(long, default_value = "top_down")]
-    rig: String,
+    pub rig: String,
     /// Capture only the first N cameras of the rig.
     #[arg(long)]
-    views: Option<usize>,
+    pub views: Option<usize>,
     /// Override the spec's seed (also the sensor noise seed).
     #[arg(long)]
-    seed: Option<u64>,
+    pub seed: Option<u64>,
     /// Projector–camera baseline, m (default 0.2).
     #[arg(long)]
-    baseline: Option<f32>,
+    pub baseline: Option<f32>,
     /// Exposure time, ms (default 8).
     #[arg(long)]
-    exposure_ms: Option<f32>,
+    pub exposure_ms: Option<f32>,
     /// Skip the evaluation against the ground truth.
     #[arg(long)]
-    no_eval: bool,
+    pub no_eval: bool,
     /// Also path-trace one RGB view of the first camera (scene's spp) and report both times.
     #[arg(long)]
-    time_rgb: bool,
+    pub time_rgb: bool,
 }
 
 /// Pixel and error statistics of one class of pixels (by what the straight ray sees first).
@@ -309,4 +309,40 @@ fn object_completeness(resolved: &ResolvedScene, all_points: &[Vec3]) -> anyhow:
         out.push(r);
     }
     Ok(out)
+}
+
+/// Every option at its command-line default, the scene and output empty (the stage sets them).
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            scene: String::new(),
+            out: PathBuf::new(),
+            model: ModelArg::StructuredLight,
+            rig: "top_down".into(),
+            views: None,
+            seed: None,
+            baseline: None,
+            exposure_ms: None,
+            no_eval: false,
+            time_rgb: false,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for Args {
+    fn to_argv(&self) -> Vec<String> {
+        let Args { scene, out, model, rig, views, seed, baseline, exposure_ms, no_eval, time_rgb } = self;
+        crate::argv::Argv::new(&["sensor"])
+            .value("--scene", scene)
+            .path("--out", out)
+            .choice("--model", model)
+            .value("--rig", rig)
+            .some("--views", *views)
+            .some("--seed", *seed)
+            .some("--baseline", *baseline)
+            .some("--exposure-ms", *exposure_ms)
+            .flag("--no-eval", *no_eval)
+            .flag("--time-rgb", *time_rgb)
+            .done()
+    }
 }

@@ -40,17 +40,23 @@ enum TwinCommand {
     Bench(BenchArgs),
 }
 
-#[derive(clap::Args)]
-struct Common {
+/// The scene and robot of every `twin` subcommand.
+#[derive(clap::Args, Debug, Clone, PartialEq)]
+pub struct Common {
     /// The scene: a `scene.json` written by `glassgrasp scene`, a spec TOML file or a preset name.
     #[arg(long)]
-    scene: String,
+    pub scene: String,
     /// Robot: the UR3e with the 2F-85 (`arm`) or the 2F-85 alone (`floating`).
-    #[arg(long, value_enum, default_value = "arm")]
-    mode: ModeArg,
+    #[arg(long, default_value = "arm", value_parser = parse_mode)]
+    pub mode: Mode,
     /// Decompose every object with VHACD instead of the exact built-in decompositions.
     #[arg(long)]
-    vhacd: bool,
+    pub vhacd: bool,
+}
+
+/// `--mode`: a [`Mode`] by its name.
+fn parse_mode(s: &str) -> Result<Mode, String> {
+    [Mode::Arm, Mode::Floating].into_iter().find(|m| m.name() == s).ok_or_else(|| format!("`{s}` is not `arm` or `floating`"))
 }
 
 #[derive(clap::Args)]
@@ -65,30 +71,64 @@ struct ExportArgs {
     no_visual: bool,
 }
 
-#[derive(clap::Args)]
-struct RunArgs {
+/// Arguments of `glassgrasp twin run`.
+#[derive(clap::Args, Debug, Clone, PartialEq)]
+pub struct RunArgs {
     #[command(flatten)]
-    common: Common,
+    pub common: Common,
     /// Grasps: graspnetAPI `(n, 17)` `.npy`, or `.json` rows.
     #[arg(long)]
-    grasps: PathBuf,
+    pub grasps: PathBuf,
     /// Output outcomes JSON.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Also write the state of every trial (qpos, qvel, ctrl, mocap pose) to this JSON file.
     #[arg(long)]
-    trajectory: Option<PathBuf>,
+    pub trajectory: Option<PathBuf>,
     /// Simulation steps (2 ms) between recorded states; 1 records every step, which replays
     /// bit for bit.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=100_000))]
-    trajectory_every: u64,
+    pub trajectory_every: u64,
     /// Worker threads (default: all cores).
     #[arg(long)]
-    threads: Option<usize>,
+    pub threads: Option<usize>,
     /// Trial parameters: a JSON `twin::TrialConfig` object with any of its fields (lift_height,
     /// hold_time, …, SI units); the others keep their defaults, unknown fields are errors.
     #[arg(long)]
-    trial_config: Option<PathBuf>,
+    pub trial_config: Option<PathBuf>,
+}
+
+/// Every option at its command-line default, the scene and paths empty (the stage sets them).
+impl Default for RunArgs {
+    fn default() -> Self {
+        RunArgs {
+            common: Common { scene: String::new(), mode: Mode::Arm, vhacd: false },
+            grasps: PathBuf::new(),
+            out: PathBuf::new(),
+            trajectory: None,
+            trajectory_every: 10,
+            threads: None,
+            trial_config: None,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for RunArgs {
+    fn to_argv(&self) -> Vec<String> {
+        let RunArgs { common: Common { scene, mode, vhacd }, grasps, out, trajectory, trajectory_every, threads, trial_config } =
+            self;
+        crate::argv::Argv::new(&["twin", "run"])
+            .value("--scene", scene)
+            .value("--mode", mode.name())
+            .flag("--vhacd", *vhacd)
+            .path("--grasps", grasps)
+            .path("--out", out)
+            .some_path("--trajectory", trajectory.as_deref())
+            .value("--trajectory-every", trajectory_every)
+            .some("--threads", *threads)
+            .some_path("--trial-config", trial_config.as_deref())
+            .done()
+    }
 }
 
 #[derive(clap::Args)]
@@ -109,19 +149,10 @@ struct BenchArgs {
     out: Option<PathBuf>,
 }
 
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum ModeArg {
-    Arm,
-    Floating,
-}
-
 impl Common {
     fn options(&self) -> ModelOptions {
         ModelOptions {
-            mode: match self.mode {
-                ModeArg::Arm => Mode::Arm,
-                ModeArg::Floating => Mode::Floating,
-            },
+            mode: self.mode,
             decomposition: if self.vhacd { Decomposition::Vhacd } else { Decomposition::Exact },
             ..Default::default()
         }
@@ -129,6 +160,42 @@ impl Common {
     fn load_scene(&self) -> anyhow::Result<ResolvedScene> {
         Ok(scenes::load_scene(&self.scene, None)?)
     }
+}
+
+/// `twin run`: executes the grasps of `a.grasps` on its scene and writes their outcomes.
+pub fn run_trials(a: RunArgs) -> anyhow::Result<()> {
+    check_writable("--out", &a.out)?;
+    if let Some(p) = &a.trajectory {
+        check_writable("--trajectory", p)?;
+    }
+    let trial = match &a.trial_config {
+        Some(p) => TrialConfig::read(p).context("--trial-config")?,
+        None => TrialConfig::default(),
+    };
+    let scene = a.common.load_scene()?;
+    let opts = a.common.options();
+    let grasps = pipeline::grasp::io::read_grasps(&a.grasps)?;
+    let twin = Twin::with_trial_config(&scene, &opts, trial)?;
+    twin.check_grasps(&grasps)?;
+    let t = Instant::now();
+    let every = if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 };
+    let progress = Progress::new("twin run", grasps.len() as u64, "trials", TRIALS_BAR);
+    let results = pool(a.threads)?.install(|| twin.run_all_with_progress(&grasps, every, &|| progress.inc(1)))?;
+    progress.finish();
+    let secs = t.elapsed().as_secs_f64();
+    let (trials, trajs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
+    if let Some(p) = &a.trajectory {
+        let trajs: Vec<_> = trajs.into_iter().flatten().collect();
+        scenes::mesh::write_atomic(p, serde_json::to_string(&trajs)?.as_bytes())?;
+        println!("wrote {}", p.display());
+    }
+    for (k, v) in counts(&trials) {
+        println!("{k:>12}: {v}");
+    }
+    println!("{} trials in {secs:.2} s", trials.len());
+    write_outcomes(&a.out, &scene, opts.mode, a.grasps.display().to_string(), trials)?;
+    println!("wrote {}", a.out.display());
+    Ok(())
 }
 
 /// Checks, before any simulation, that `path` can be written as a file: it is not a folder, and
@@ -232,40 +299,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("wrote {} ({} objects, {:?} mode)", a.out.display(), scene.objects.len(), opts.mode);
             Ok(())
         }
-        TwinCommand::Run(a) => {
-            check_writable("--out", &a.out)?;
-            if let Some(p) = &a.trajectory {
-                check_writable("--trajectory", p)?;
-            }
-            let trial = match &a.trial_config {
-                Some(p) => TrialConfig::read(p).context("--trial-config")?,
-                None => TrialConfig::default(),
-            };
-            let scene = a.common.load_scene()?;
-            let opts = a.common.options();
-            let grasps = pipeline::grasp::io::read_grasps(&a.grasps)?;
-            let twin = Twin::with_trial_config(&scene, &opts, trial)?;
-            twin.check_grasps(&grasps)?;
-            let t = Instant::now();
-            let every = if a.trajectory.is_some() { a.trajectory_every as usize } else { 0 };
-            let progress = Progress::new("twin run", grasps.len() as u64, "trials", TRIALS_BAR);
-            let results = pool(a.threads)?.install(|| twin.run_all_with_progress(&grasps, every, &|| progress.inc(1)))?;
-            progress.finish();
-            let secs = t.elapsed().as_secs_f64();
-            let (trials, trajs): (Vec<_>, Vec<_>) = results.into_iter().unzip();
-            if let Some(p) = &a.trajectory {
-                let trajs: Vec<_> = trajs.into_iter().flatten().collect();
-                scenes::mesh::write_atomic(p, serde_json::to_string(&trajs)?.as_bytes())?;
-                println!("wrote {}", p.display());
-            }
-            for (k, v) in counts(&trials) {
-                println!("{k:>12}: {v}");
-            }
-            println!("{} trials in {secs:.2} s", trials.len());
-            write_outcomes(&a.out, &scene, opts.mode, a.grasps.display().to_string(), trials)?;
-            println!("wrote {}", a.out.display());
-            Ok(())
-        }
+        TwinCommand::Run(a) => run_trials(a),
         TwinCommand::Bench(a) => {
             if a.per_object == 0 {
                 bail!("--per-object must be at least 1 (grasps per object and direction)");

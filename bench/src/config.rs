@@ -135,28 +135,7 @@ impl Default for NerfBudget {
     }
 }
 
-/// How the NeRF's point cloud is taken (`glassgrasp nerf cloud --extraction`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CloudExtraction {
-    /// σ above the threshold on a regular grid over the scene bound, in front of some training
-    /// camera's first high-weight sample.
-    #[default]
-    Grid,
-    /// Dex-NeRF: each training ray's first sample above σ (half resolution), kept where a second
-    /// view sees a surface within 5 mm.
-    Rays,
-}
-
-impl CloudExtraction {
-    /// The value of `nerf cloud --extraction`.
-    pub fn name(self) -> &'static str {
-        match self {
-            CloudExtraction::Grid => "grid",
-            CloudExtraction::Rays => "rays",
-        }
-    }
-}
+pub use crate::cmd_nerf::CloudExtraction;
 
 /// `[prior]`: the shape prior of the `nerf+prior` method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

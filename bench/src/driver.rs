@@ -1,15 +1,16 @@
 //! The benchmark driver: one scene through the shared stages (scene, render), every method's
 //! cloud source (each source once), the NeRF's figures where a method trains one, and every method
 //! through [`crate::chain`]; then the scene's figures. Folder layout: [`crate::layout`].
+use crate::cmd_render;
 use crate::code::CodeVersions;
-use crate::job::{SceneJob, args, path_arg};
+use crate::job::{SceneJob, StageCall, path_arg};
 use crate::layout;
 use crate::registry::{MethodSpec, SceneInputs};
 use crate::results::{SceneResult, TrueObject};
 use anyhow::Context;
 use scenes::ResolvedScene;
 use std::collections::{BTreeMap, HashMap};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Samples per pixel of the top-down ground-truth render (depth, masks and the report's figure;
 /// the depth and masks come from the pixel-centre ray and do not depend on it).
@@ -124,36 +125,25 @@ fn scene_and_render(job: &mut SceneJob, preset: &str, seed: u64, methods: &[Meth
     let views = methods.iter().any(|m| m.source.needs().panoramic_views);
     let wants_references = methods.iter().any(|m| m.source.needs().references);
     let reference_spp = config.render.reference_spp.filter(|_| wants_references && config.nerf.holdout_every > 0);
-    let mut lines = Vec::new();
+    let dir = job.stage_dir("render");
+    let render = |rig: &str, out: PathBuf| cmd_render::Args { scene: sj.clone(), out, rig: rig.into(), ..Default::default() };
+    let mut calls = Vec::new();
     if views {
-        lines.push(args(&["render", "--scene", &sj, "--out", "{dir}", "--rig", "panoramic"]));
+        calls.push(StageCall::Render(render("panoramic", dir.clone())));
     }
     if let Some(spp) = reference_spp {
         // Independent random numbers: a reference sharing the training image's first samples
         // would flatter its noise PSNR.
-        let seed = (scene.seed ^ REFERENCE_SEED).to_string();
-        let every = config.nerf.holdout_every.to_string();
-        let spp = spp.to_string();
-        lines.push(args(&[
-            "render",
-            "--scene",
-            &sj,
-            "--out",
-            "{dir}/reference",
-            "--rig",
-            "panoramic",
-            "--holdout-every",
-            &every,
-            "--spp",
-            &spp,
-            "--seed",
-            &seed,
-        ]));
+        calls.push(StageCall::Render(cmd_render::Args {
+            holdout_every: Some(config.nerf.holdout_every),
+            spp: Some(spp),
+            seed: Some(scene.seed ^ REFERENCE_SEED),
+            ..render("panoramic", dir.join("reference"))
+        }));
     }
     if scene.rig("top_down").is_some() {
-        let spp = TOP_DOWN_SPP.to_string();
-        lines.push(args(&["render", "--scene", &sj, "--out", "{dir}", "--rig", "top_down", "--spp", &spp]));
+        calls.push(StageCall::Render(cmd_render::Args { spp: Some(TOP_DOWN_SPP), ..render("top_down", dir.clone()) }));
     }
-    let render_key = job.commands("render", &["bench::cmd_render"], &scene_key, &lines)?;
+    let render_key = job.commands("render", &["bench::cmd_render"], &scene_key, calls)?;
     Ok(SceneInputs { scene, scene_json, scene_key, render_key, references: reference_spp.is_some() })
 }

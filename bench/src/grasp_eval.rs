@@ -320,6 +320,9 @@ impl StageFile for GraspEvalFile {
     const FORMAT_VERSION: u32 = 1;
 }
 
+/// The K of the average precision, graspnetAPI's: the top 50 grasps of each object and scene.
+pub const AP_TOP_K: usize = 50;
+
 /// Evaluates all `grasps` against `scene`'s truth, with AP over the top `top_k` (per object and
 /// per scene). Grasps for ids absent from the scene are errors.
 pub fn evaluate(scene: &ResolvedScene, grasps: &[Grasp], gripper: &Gripper, top_k: usize) -> anyhow::Result<GraspEval> {

@@ -1,10 +1,12 @@
-//! The glassgrasp benchmark as a library: the command line (`glassgrasp`, [`run_cli`]), the
+//! The glassgrasp benchmark as a library: the command line (`glassgrasp`, [`main`]), the
 //! benchmark's stages and their joins, results and reports.
 //!
 //! Module map (README § Layout):
 //! - `cmd_*`: one subcommand each; argument parsing and the call into the stage's crate;
+//! - [`argv`]: a stage's typed arguments back to its command line ([`argv::ToArgv`]);
 //! - [`layout`]: every path of a run folder and the truth-attribution constants;
-//! - [`job`]: one scene's stages, their cache keys ([`cache`]) and times;
+//! - [`job`]: one scene's stages ([`job::StageCall`]: the typed stage commands), their cache keys
+//!   ([`cache`]) and times;
 //! - [`registry`]: the methods ([`registry::MethodSpec`]) and their cloud sources;
 //! - [`sources`]: the built-in cloud sources (truth, sensor, NeRF, COLMAP) and the NeRF's figures;
 //! - [`chain`]: the stages every method shares after its cloud (voxel, segment, complete, match,
@@ -16,6 +18,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod argv;
 pub mod cache;
 pub mod chain;
 pub mod cmd_bench;
@@ -82,14 +85,6 @@ enum Command {
     Sensor(cmd_sensor::Args),
     /// Generate a synthetic transparent-object dataset (native, BOP, depth completion) from a dataset config.
     Generate(cmd_generate::Args),
-}
-
-/// Runs one `glassgrasp` command line (without the program name) in this process: how the
-/// benchmark runs its stages, so each stage is exactly the command a user would type.
-pub fn run_cli(args: &[String]) -> anyhow::Result<()> {
-    let cli = Cli::try_parse_from(std::iter::once("glassgrasp".to_string()).chain(args.iter().cloned()))
-        .map_err(|e| anyhow::anyhow!("invalid stage command `glassgrasp {}`: {e}", args.join(" ")))?;
-    dispatch(cli.command)
 }
 
 /// Reads a JSON file into `T`; errors name the file.

@@ -1,12 +1,13 @@
 //! The methods of the benchmark as values. A method is a cloud source (a shared stage that writes
-//! a scene cloud) and an optional shape completion; every method then goes through the same
-//! [`crate::chain`] (voxel, segment, complete, match, grasp, twin) and the same scoring. Adding a
-//! baseline is one [`CloudSource`] and one [`MethodSpec`], passed to
+//! a scene cloud), an optional shape completion and a grasp predictor; every method then goes
+//! through the same [`crate::chain`] (voxel, segment, complete, match, grasp, twin) and the same
+//! scoring. Adding a baseline is one [`CloudSource`] (a new reconstruction) or one
+//! [`GraspPredictor`] (a method that outputs grasps) and one [`MethodSpec`], passed to
 //! [`crate::driver::run_scene_with`]; the built-in ones are `crate::sources::builtin`.
 use crate::job::SceneJob;
 use pipeline::pose::ClassKind;
 use scenes::ResolvedScene;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// What a scene's shared stages have made before the sources run.
@@ -55,6 +56,30 @@ pub struct Completion {
     pub classes: Vec<ClassKind>,
 }
 
+/// What a method's grasp stage reads (world frame, m).
+pub struct GraspInputs<'a> {
+    /// The cloud to grasp in: the source's voxel cloud, with the completed objects substituted
+    /// where the method completes.
+    pub cloud: &'a Path,
+    /// The match stage's folder: the segmentation with the scene's object ids
+    /// (`segmentation.json`, one PLY per segment, the desk plane).
+    pub segments: &'a Path,
+    /// The match stage's key, the first input of the grasp stage's key.
+    pub match_key: &'a str,
+}
+
+/// How a method predicts grasps: its grasp stage. The stage writes graspnetAPI's `(n, 17)`
+/// `grasps.npy` into its folder (column 16: the scene's object id of the matched segment), in
+/// rank order within each object; the twin executes the first executable ones. It may write
+/// `grasp_eval.json` ([`crate::grasp_eval::GraspEvalFile`], the grasps scored on the true
+/// meshes); otherwise the chain scores them itself with graspnetAPI's gripper.
+pub trait GraspPredictor: Send + Sync {
+    /// Runs stage `stage` through [`SceneJob::stage`] or [`SceneJob::commands`] (keyed by
+    /// `grasp.match_key` and every parameter) and returns its key. `scene` is for scoring
+    /// only: a predictor that reads the truth is an oracle.
+    fn run(&self, job: &mut SceneJob, stage: &str, scene: &SceneInputs, grasp: &GraspInputs) -> anyhow::Result<String>;
+}
+
 /// One method of the benchmark.
 #[derive(Clone)]
 pub struct MethodSpec {
@@ -64,4 +89,6 @@ pub struct MethodSpec {
     pub source: Arc<dyn CloudSource>,
     /// Completion of its segments, or none (the grasp stage sees the voxel cloud).
     pub completion: Option<Completion>,
+    /// Its grasp stage.
+    pub predictor: Arc<dyn GraspPredictor>,
 }

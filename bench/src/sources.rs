@@ -4,11 +4,12 @@
 use crate::cmd_nerf::TrainReport;
 use crate::config::CloudExtraction;
 use crate::config::{BenchConfig, Method};
-use crate::job::{SceneJob, args, path_arg};
+use crate::job::{SceneJob, StageCall, path_arg};
 use crate::layout;
 use crate::metrics;
-use crate::registry::{CloudSource, Completion, MethodSpec, SceneInputs, SourceNeeds};
+use crate::registry::{CloudSource, Completion, GraspInputs, GraspPredictor, MethodSpec, SceneInputs, SourceNeeds};
 use crate::results::{NerfViews, SigmaPoint};
+use crate::{cmd_colmap, cmd_grasp, cmd_nerf, cmd_sensor};
 use anyhow::Context;
 use glam::Vec3;
 use pipeline::PointCloud;
@@ -34,7 +35,7 @@ pub fn builtin(m: Method, config: &BenchConfig) -> MethodSpec {
     };
     let completion =
         (m == Method::NerfPrior).then(|| Completion { prior: config.prior.path.clone(), classes: config.prior.classes.clone() });
-    MethodSpec { name: m.name().to_string(), source, completion }
+    MethodSpec { name: m.name().to_string(), source, completion, predictor: Arc::new(AntipodalGrasps) }
 }
 
 /// The config's methods, in config order.
@@ -74,11 +75,15 @@ impl CloudSource for Sensor {
     }
 
     fn run(&self, job: &mut SceneJob, inputs: &SceneInputs) -> anyhow::Result<String> {
-        let line =
-            args(&["sensor", "--scene", &path_arg(&inputs.scene_json)?, "--out", "{dir}/raw", "--rig", "top_down", "--no-eval"]);
-        job.stage(self.name(), &["bench::cmd_sensor"], &format!("{}|{}", inputs.scene_key, line.join(" ")), |dir| {
+        let call = StageCall::Sensor(cmd_sensor::Args {
+            scene: path_arg(&inputs.scene_json)?,
+            out: job.stage_dir(self.name()).join("raw"),
+            rig: "top_down".into(),
+            no_eval: true,
+            ..Default::default()
+        });
+        let join_clouds = |dir: &std::path::Path| {
             let raw = dir.join("raw");
-            crate::job::run_in(&line, dir)?;
             let mut cloud = PointCloud::default();
             let cloud_dir = raw.join("top_down/structured_light/cloud");
             let mut files: Vec<PathBuf> = std::fs::read_dir(&cloud_dir)
@@ -92,7 +97,8 @@ impl CloudSource for Sensor {
             }
             write_ply(&dir.join("cloud.ply"), &cloud, PlyEncoding::BinaryLittleEndian)?;
             Ok(())
-        })
+        };
+        job.commands_with(self.name(), &["bench::cmd_sensor"], &inputs.scene_key, vec![call], |_| Ok(()), join_clouds)
     }
 }
 
@@ -111,67 +117,43 @@ impl CloudSource for Nerf {
     fn run(&self, job: &mut SceneJob, inputs: &SceneInputs) -> anyhow::Result<String> {
         let n = &job.config.nerf;
         let scene = &inputs.scene;
-        let glass: Vec<String> = scene.objects.iter().filter(|o| o.is_transparent()).map(|o| o.id.to_string()).collect();
-        let mut train = args(&[
-            "nerf",
-            "train",
-            "--data",
-            &path_arg(&layout::panoramic_transforms(&job.dir))?,
-            "--out",
-            "{dir}/train",
-            "--holdout-every",
-            &n.holdout_every.to_string(),
-            "--seed",
-            &scene.seed.to_string(),
-            "--backend",
-            n.backend.name(),
-        ]);
-        match n.steps {
-            Some(steps) => train.extend(args(&["--steps", &steps.to_string()])),
-            None => train.extend(args(&["--budget-s", &n.budget_s.to_string()])),
-        }
-        if !glass.is_empty() {
-            train.extend(args(&["--glass-ids", &glass.join(",")]));
-        }
-        if inputs.references {
-            train.extend(args(&["--reference", &path_arg(&layout::reference_transforms(&job.dir))?]));
-        }
+        let glass: Vec<u16> = scene.objects.iter().filter(|o| o.is_transparent()).map(|o| o.id).collect();
+        let dir = job.stage_dir(self.name());
         let model_json = n.model.as_ref().map(serde_json::to_string).transpose()?;
-        if model_json.is_some() {
-            train.extend(args(&["--config", "{dir}/model.json"]));
-        }
-        let cloud = args(&[
-            "nerf",
-            "cloud",
-            "--model",
-            "{dir}/train/model.ggnerf",
-            "--sigma",
-            &n.sigma.to_string(),
-            "--resolution",
-            &n.resolution.to_string(),
-            "--visible",
-            "--extraction",
-            n.extraction.name(),
-            "--backend",
-            n.backend.name(),
-            "--out",
-            "{dir}/cloud.ply",
-        ]);
-        let lines = [train, cloud];
-        let line_text: Vec<String> = lines.iter().map(|l| l.join(" ")).collect();
-        job.stage(
+        let train = cmd_nerf::TrainArgs {
+            data: layout::panoramic_transforms(&job.dir),
+            out: dir.join("train"),
+            holdout_every: n.holdout_every,
+            seed: scene.seed,
+            backend: n.backend,
+            steps: n.steps,
+            budget_s: n.steps.is_none().then_some(n.budget_s),
+            glass_ids: glass,
+            reference: inputs.references.then(|| layout::reference_transforms(&job.dir)),
+            config: model_json.is_some().then(|| dir.join("model.json")),
+            ..Default::default()
+        };
+        let cloud = cmd_nerf::CloudArgs {
+            model: dir.join("train/model.ggnerf"),
+            sigma: vec![n.sigma],
+            resolution: n.resolution,
+            visible: true,
+            extraction: n.extraction,
+            backend: n.backend,
+            out: path_arg(&dir.join("cloud.ply"))?,
+            ..Default::default()
+        };
+        let write_model = |dir: &std::path::Path| match &model_json {
+            Some(m) => Ok(scenes::mesh::write_atomic(&dir.join("model.json"), m.as_bytes())?),
+            None => Ok(()),
+        };
+        job.commands_with(
             self.name(),
             &["bench::cmd_nerf"],
-            &format!("{}|{}|{model_json:?}", inputs.render_key, line_text.join("|")),
-            |dir| {
-                if let Some(m) = &model_json {
-                    scenes::mesh::write_atomic(&dir.join("model.json"), m.as_bytes())?;
-                }
-                for line in &lines {
-                    crate::job::run_in(line, dir)?;
-                }
-                Ok(())
-            },
+            &format!("{}|{model_json:?}", inputs.render_key),
+            vec![StageCall::NerfTrain(train), StageCall::NerfCloud(cloud)],
+            write_model,
+            |_| Ok(()),
         )
     }
 }
@@ -189,20 +171,17 @@ impl CloudSource for Colmap {
     }
 
     fn run(&self, job: &mut SceneJob, inputs: &SceneInputs) -> anyhow::Result<String> {
-        let a = args(&[
-            "colmap",
-            "--data",
-            &path_arg(&layout::panoramic_transforms(&job.dir))?,
-            "--out",
-            "{dir}/run",
-            "--max-features",
-            &job.config.colmap.max_features.to_string(),
-        ]);
-        job.stage(self.name(), &["bench::cmd_colmap"], &format!("{}|{}", inputs.render_key, a.join(" ")), |dir| {
-            crate::job::run_in(&a, dir)?;
+        let call = StageCall::Colmap(cmd_colmap::Args {
+            data: layout::panoramic_transforms(&job.dir),
+            out: job.stage_dir(self.name()).join("run"),
+            max_features: job.config.colmap.max_features,
+            ..Default::default()
+        });
+        let copy_points = |dir: &std::path::Path| {
             std::fs::copy(dir.join("run/points.ply"), dir.join("cloud.ply")).context("copying COLMAP's points.ply")?;
             Ok(())
-        })
+        };
+        job.commands_with(self.name(), &["bench::cmd_colmap"], &inputs.render_key, vec![call], |_| Ok(()), copy_points)
     }
 }
 
@@ -231,38 +210,27 @@ pub fn nerf_views(train_dir: &std::path::Path) -> anyhow::Result<NerfViews> {
 /// thresholds (stage `nerf_sweep`), and the glass objects' completeness and accuracy at 5 mm.
 pub fn sigma_sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) -> anyhow::Result<Vec<SigmaPoint>> {
     let n = job.config.nerf.clone();
-    let model = path_arg(&layout::nerf_train_dir(&job.dir).join("model.ggnerf"))?;
+    let model = layout::nerf_train_dir(&job.dir).join("model.ggnerf");
+    let dir = job.stage_dir("nerf_sweep");
+    // One call per extraction: the grid is queried and the visibility images rendered once for
+    // every σ.
+    let calls = [CloudExtraction::Grid, CloudExtraction::Rays]
+        .into_iter()
+        .map(|e| {
+            Ok(StageCall::NerfCloud(cmd_nerf::CloudArgs {
+                model: model.clone(),
+                sigma: n.sigma_sweep.clone(),
+                resolution: n.resolution,
+                visible: true,
+                extraction: e,
+                backend: n.backend,
+                out: path_arg(&dir.join(format!("{}_sigma_{{sigma}}.ply", e.name())))?,
+                ..Default::default()
+            }))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    job.commands("nerf_sweep", &["bench::cmd_nerf"], nerf_key, calls)?;
     let sigmas: Vec<String> = n.sigma_sweep.iter().map(|s| s.to_string()).collect();
-    job.stage(
-        "nerf_sweep",
-        &["bench::cmd_nerf"],
-        &format!("{nerf_key}|{}|{}|grid,rays", sigmas.join(","), n.resolution),
-        |dir| {
-            // One call per extraction: the grid is queried and the visibility images rendered once
-            // for every σ.
-            for e in [CloudExtraction::Grid, CloudExtraction::Rays] {
-                let out = path_arg(&dir.join(format!("{}_sigma_{{sigma}}.ply", e.name())))?;
-                crate::run_cli(&args(&[
-                    "nerf",
-                    "cloud",
-                    "--model",
-                    &model,
-                    "--sigma",
-                    &sigmas.join(","),
-                    "--resolution",
-                    &n.resolution.to_string(),
-                    "--visible",
-                    "--extraction",
-                    e.name(),
-                    "--backend",
-                    n.backend.name(),
-                    "--out",
-                    &out,
-                ]))?;
-            }
-            Ok(())
-        },
-    )?;
     let surfaces = crate::join::reference_surfaces(scene);
     let mut points = Vec::new();
     for e in [CloudExtraction::Grid, CloudExtraction::Rays] {
@@ -288,4 +256,23 @@ pub fn sigma_sweep(job: &mut SceneJob, nerf_key: &str, scene: &ResolvedScene) ->
         }
     }
     Ok(points)
+}
+
+/// The pipeline's GraspNet-style prediction (`glassgrasp grasp`, `[grasp]`): antipodal
+/// candidates on each matched segment, scored by force closure, checked against the cloud for
+/// collisions, and scored on the true meshes (`grasp_eval.json`).
+pub struct AntipodalGrasps;
+
+impl GraspPredictor for AntipodalGrasps {
+    fn run(&self, job: &mut SceneJob, stage: &str, scene: &SceneInputs, grasp: &GraspInputs) -> anyhow::Result<String> {
+        let call = StageCall::Grasp(cmd_grasp::Args {
+            cloud: Some(grasp.cloud.to_path_buf()),
+            segments: Some(grasp.segments.to_path_buf()),
+            truth: Some(path_arg(&scene.scene_json)?),
+            seeds_per_object: job.config.grasp.seeds_per_object,
+            out: job.stage_dir(stage),
+            ..Default::default()
+        });
+        job.commands(stage, &["bench::cmd_grasp"], grasp.match_key, vec![call])
+    }
 }

@@ -287,9 +287,13 @@ impl ResolvedScene {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
         let parse = |message: String| SceneError::Parse { path: path.into(), message };
-        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| parse(e.to_string()))?;
         // The version first: a scene of another layout fails on it, not on a field it renamed.
-        match value.get("format_version") {
+        #[derive(serde::Deserialize)]
+        struct Version {
+            format_version: Option<serde_json::Number>,
+        }
+        let version: Version = serde_json::from_str(&text).map_err(|e| parse(e.to_string()))?;
+        match version.format_version {
             Some(v) if v.as_u64() == Some(SCENE_FORMAT_VERSION as u64) => {}
             found => {
                 let found = found.map_or("no format_version".to_string(), |v| format!("format_version {v}"));

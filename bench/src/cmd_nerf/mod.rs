@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 mod train;
-pub use train::{ReferenceScore, TrainReport};
+pub use train::{ReferenceScore, TrainArgs, TrainReport, train};
 use train::{load_reference, score_held_out};
 
 /// Arguments of `glassgrasp nerf`.
@@ -54,59 +54,73 @@ struct EvalArgs {
     backend: Backend,
 }
 
-#[derive(clap::Args)]
-struct CloudArgs {
+#[derive(clap::Args, Debug, Clone, PartialEq)]
+pub struct CloudArgs {
     /// Checkpoint written by `nerf train`.
     #[arg(long)]
-    model: PathBuf,
+    pub model: PathBuf,
     /// Where the model is queried: `auto`, `cpu` or `wgpu` (as for `nerf train`).
     #[arg(long, default_value = "auto")]
-    backend: Backend,
+    pub backend: Backend,
     /// Density threshold σ, 1/m; several, comma-separated (`3,10,30`), make one cloud each from
     /// one query of the grid.
     #[arg(long, value_delimiter = ',', required = true)]
-    sigma: Vec<f32>,
+    pub sigma: Vec<f32>,
     /// Output PLY (binary little-endian, with colours); with several σ it must contain
     /// `{sigma}`, replaced by each threshold (`clouds/sigma_{sigma}.ply`).
     #[arg(long)]
-    out: String,
+    pub out: String,
     /// Grid cells along the longest axis of the bound.
     #[arg(long, default_value_t = 256)]
-    resolution: usize,
+    pub resolution: usize,
     /// `grid`: keep only points in front of some training camera's first high-weight sample.
     #[arg(long)]
-    visible: bool,
+    pub visible: bool,
     /// Weight of a "high-weight" sample for --visible.
     #[arg(long, default_value_t = 0.5)]
-    first_hit_weight: f32,
+    pub first_hit_weight: f32,
     /// How the cloud is taken: `grid` (σ above the threshold on a regular grid) or `rays`
     /// (Dex-NeRF: each training ray's first sample above σ, kept where other views agree).
-    #[arg(long, value_enum, default_value_t = Extraction::Grid)]
-    extraction: Extraction,
+    #[arg(long, value_enum, default_value_t = CloudExtraction::Grid)]
+    pub extraction: CloudExtraction,
     /// `rays`: the training views are cast at 1/this of their resolution.
     #[arg(long, default_value_t = 2)]
-    ray_downscale: u32,
+    pub ray_downscale: u32,
     /// `rays`: views (its own included) that must see a surface at a point.
     #[arg(long, default_value_t = 2)]
-    min_views: usize,
+    pub min_views: usize,
     /// `rays`: depth agreement of the multi-view test, m.
     #[arg(long, default_value_t = 0.005)]
-    tolerance: f32,
+    pub tolerance: f32,
     /// `rays`: drop a point when more than this share of the views that judge it see through it (1: off).
     #[arg(long, default_value_t = 1.0)]
-    max_see_through: f32,
+    pub max_see_through: f32,
     /// `rays`: keep a point only when at least this share of the training views frame it (0: off).
     #[arg(long, default_value_t = nerf::RayCloudConfig::default().min_view_share)]
-    min_view_share: f32,
+    pub min_view_share: f32,
 }
 
-/// How `nerf cloud` takes its points.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Extraction {
-    /// σ above the threshold on a regular grid over the scene bound.
+/// How the NeRF's point cloud is taken (`glassgrasp nerf cloud --extraction`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum CloudExtraction {
+    /// σ above the threshold on a regular grid over the scene bound, in front of some training
+    /// camera's first high-weight sample.
+    #[default]
     Grid,
-    /// Each training ray's first sample with σ above the threshold, fused over the views.
+    /// Dex-NeRF: each training ray's first sample above σ (half resolution), kept where a second
+    /// view sees a surface within 5 mm.
     Rays,
+}
+
+impl CloudExtraction {
+    /// The value of `nerf cloud --extraction`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CloudExtraction::Grid => "grid",
+            CloudExtraction::Rays => "rays",
+        }
+    }
 }
 
 /// Runs the subcommand.
@@ -212,7 +226,8 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn cloud(a: CloudArgs) -> anyhow::Result<()> {
+/// `nerf cloud`: extracts the density point cloud of a trained model.
+pub fn cloud(a: CloudArgs) -> anyhow::Result<()> {
     if a.sigma.len() > 1 && !a.out.contains("{sigma}") {
         anyhow::bail!("--out `{}`: with {} thresholds it must contain `{{sigma}}`", a.out, a.sigma.len());
     }
@@ -221,7 +236,7 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
     }
     let trainer = checkpoint::load(&a.model)?;
     let field = open_field(a.backend, &trainer.model)?;
-    if a.extraction == Extraction::Rays {
+    if a.extraction == CloudExtraction::Rays {
         let t = Instant::now();
         for sigma in &a.sigma {
             let cfg = nerf::RayCloudConfig {
@@ -255,4 +270,61 @@ fn cloud(a: CloudArgs) -> anyhow::Result<()> {
     }
     println!("{} cloud(s) in {:.1} s", clouds.len(), t.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Every option at its command-line default, the model, thresholds and output empty (the stage
+/// sets them).
+impl Default for CloudArgs {
+    fn default() -> Self {
+        CloudArgs {
+            model: PathBuf::new(),
+            backend: Backend::Auto,
+            sigma: Vec::new(),
+            out: String::new(),
+            resolution: 256,
+            visible: false,
+            first_hit_weight: 0.5,
+            extraction: CloudExtraction::Grid,
+            ray_downscale: 2,
+            min_views: 2,
+            tolerance: 0.005,
+            max_see_through: 1.0,
+            min_view_share: nerf::RayCloudConfig::default().min_view_share,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for CloudArgs {
+    fn to_argv(&self) -> Vec<String> {
+        let CloudArgs {
+            model,
+            backend,
+            sigma,
+            out,
+            resolution,
+            visible,
+            first_hit_weight,
+            extraction,
+            ray_downscale,
+            min_views,
+            tolerance,
+            max_see_through,
+            min_view_share,
+        } = self;
+        crate::argv::Argv::new(&["nerf", "cloud"])
+            .path("--model", model)
+            .value("--backend", backend.name())
+            .list("--sigma", sigma)
+            .value("--out", out)
+            .value("--resolution", resolution)
+            .flag("--visible", *visible)
+            .value("--first-hit-weight", first_hit_weight)
+            .choice("--extraction", extraction)
+            .value("--ray-downscale", ray_downscale)
+            .value("--min-views", min_views)
+            .value("--tolerance", tolerance)
+            .value("--max-see-through", max_see_through)
+            .value("--min-view-share", min_view_share)
+            .done()
+    }
 }

@@ -8,55 +8,55 @@ use pipeline::stage_file::StageFile;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Debug, Clone, PartialEq)]
 pub struct TrainArgs {
     /// The transforms.json (instant-ngp / nerfstudio layout).
     #[arg(long)]
-    data: PathBuf,
+    pub data: PathBuf,
     /// Output folder.
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Training steps (default 2000 when no budget is given).
     #[arg(long)]
-    steps: Option<u64>,
+    pub steps: Option<u64>,
     /// Training time budget, s (training only; evaluation time is not counted).
     #[arg(long)]
-    budget_s: Option<f64>,
+    pub budget_s: Option<f64>,
     /// Seed of every random choice.
     #[arg(long, default_value_t = 42)]
-    seed: u64,
+    pub seed: u64,
     /// Hold out every k-th view for evaluation (0: none).
     #[arg(long, default_value_t = 8)]
-    holdout_every: usize,
+    pub holdout_every: usize,
     /// Mask ids of glass objects, for the glass/opaque depth errors (e.g. `3,4`).
     #[arg(long, value_delimiter = ',')]
-    glass_ids: Vec<u16>,
+    pub glass_ids: Vec<u16>,
     /// Training times (s) at which to score up to 3 held-out views, e.g. `60,120,300`.
     #[arg(long, value_delimiter = ',')]
-    eval_at_s: Vec<f64>,
+    pub eval_at_s: Vec<f64>,
     /// Clean references of the held-out views (a `transforms.json` of the same cameras rendered
     /// at a higher sample count, `glassgrasp render --holdout-every K --spp N`): the held-out
     /// renders are also scored against them, beside the training images' own noise PSNR.
     #[arg(long)]
-    reference: Option<PathBuf>,
+    pub reference: Option<PathBuf>,
     /// Model/training configuration as JSON (fields of NerfConfig; missing fields take defaults).
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Resume from a checkpoint instead of starting afresh (its configuration is used).
     #[arg(long)]
-    resume: Option<PathBuf>,
+    pub resume: Option<PathBuf>,
     /// Save a checkpoint every this many steps (0: only at the end).
     #[arg(long, default_value_t = 0)]
-    save_every: u64,
+    pub save_every: u64,
     /// Where to train (and render the held-out views): `auto` (a GPU through wgpu where there is
     /// one, else the CPU), `cpu`, or `wgpu` (any Vulkan adapter, a CPU one such as lavapipe
     /// included).
     #[arg(long, default_value = "auto")]
-    backend: Backend,
+    pub backend: Backend,
     /// Print one line per this many steps (step, training seconds, batch loss and PSNR, distortion, rays,
     /// samples, grid occupancy; 0: none), for studying convergence.
     #[arg(long, default_value_t = 0)]
-    log_every: u64,
+    pub log_every: u64,
 }
 
 /// `train.json`: what `glassgrasp nerf train` writes beside its checkpoint.
@@ -207,7 +207,8 @@ pub(super) fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
     (n > 0).then(|| (s / n as f64) as f32)
 }
 
-pub(super) fn train(a: TrainArgs) -> anyhow::Result<()> {
+/// `nerf train`: trains the NeRF on a transforms.json and writes its model and report.
+pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     // Every argument and output is checked before the data is read and training starts.
     if a.budget_s.is_some_and(|b| !(b > 0.0)) {
         bail!("invalid value for `--budget-s`: {} (must be a positive number of seconds)", a.budget_s.unwrap_or_default());
@@ -398,5 +399,64 @@ impl nerf::RunObserver for TrainProgress<'_> {
             "{:.0} s of training (step {}): held-out PSNR {:.2} dB, SSIM {:.3}",
             p.train_seconds, p.step, p.psnr, p.ssim
         ));
+    }
+}
+
+/// Every option at its command-line default, the data and output empty (the stage sets them).
+impl Default for TrainArgs {
+    fn default() -> Self {
+        TrainArgs {
+            data: PathBuf::new(),
+            out: PathBuf::new(),
+            steps: None,
+            budget_s: None,
+            seed: 42,
+            holdout_every: 8,
+            glass_ids: Vec::new(),
+            eval_at_s: Vec::new(),
+            reference: None,
+            config: None,
+            resume: None,
+            save_every: 0,
+            backend: Backend::Auto,
+            log_every: 0,
+        }
+    }
+}
+
+impl crate::argv::ToArgv for TrainArgs {
+    fn to_argv(&self) -> Vec<String> {
+        let TrainArgs {
+            data,
+            out,
+            steps,
+            budget_s,
+            seed,
+            holdout_every,
+            glass_ids,
+            eval_at_s,
+            reference,
+            config,
+            resume,
+            save_every,
+            backend,
+            log_every,
+        } = self;
+        crate::argv::Argv::new(&["nerf", "train"])
+            .path("--data", data)
+            .path("--out", out)
+            .some("--steps", *steps)
+            .some("--budget-s", *budget_s)
+            .value("--seed", seed)
+            .value("--holdout-every", holdout_every)
+            .list("--glass-ids", glass_ids)
+            .list("--eval-at-s", eval_at_s)
+            .some_path("--reference", reference.as_deref())
+            .some_path("--config", config.as_deref())
+            .some_path("--resume", resume.as_deref())
+            .value("--save-every", save_every)
+            .value("--backend", backend.name())
+            .value("--log-every", log_every)
+            .done()
     }
 }

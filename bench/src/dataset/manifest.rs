@@ -208,8 +208,12 @@ pub fn check_existing(out: &Path, config_hash: &str) -> anyhow::Result<()> {
         return Ok(());
     }
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    match v.get("config_hash").and_then(|h| h.as_str()) {
+    #[derive(serde::Deserialize)]
+    struct Stamp {
+        config_hash: Option<String>,
+    }
+    let v: Stamp = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    match v.config_hash.as_deref() {
         Some(h) if h == config_hash => Ok(()),
         Some(h) => bail!(
             "{} holds a dataset made with config hash {h}, this config hashes to {config_hash}: use another --out or the same config",

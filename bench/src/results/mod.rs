@@ -359,8 +359,12 @@ impl Results {
     /// Reads a results file, checking its schema version.
     pub fn load(path: &Path) -> anyhow::Result<Results> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        match v.get("schema_version") {
+        #[derive(Deserialize)]
+        struct Version {
+            schema_version: Option<serde_json::Number>,
+        }
+        let v: Version = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        match v.schema_version {
             Some(x) if x.as_u64() == Some(SCHEMA_VERSION as u64) => {}
             Some(x) => bail!(
                 "{}: schema_version {x}, but this glassgrasp reads results of schema {SCHEMA_VERSION} only (rerun the benchmark with this binary, or compare with the glassgrasp that wrote it)",
@@ -368,7 +372,7 @@ impl Results {
             ),
             None => bail!("{}: no `schema_version` field: not a glassgrasp results file", path.display()),
         }
-        serde_json::from_value(v).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
+        serde_json::from_str(&text).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
     }
 
     /// Every recorded stage failure, one line each: `<scene>: <error>` for a scene's shared

@@ -163,14 +163,23 @@ fn read_header(path: &Path, bytes: &[u8]) -> Result<(Header, usize)> {
     let bad = |m: String| PipelineError::Parse { path: path.to_path_buf(), message: m };
     let n = u64::from_le_bytes(bytes[8..16].try_into().map_err(|_| bad("header length".into()))?) as usize;
     let json = bytes.get(16..16usize.saturating_add(n)).ok_or_else(|| bad(format!("header of {n} bytes is cut off")))?;
-    let raw: serde_json::Value = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
-    let mut header: Header = serde_json::from_value(raw.clone()).map_err(|e| bad(format!("header: {e}")))?;
+    let mut header: Header = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
     // A checkpoint written before these fields existed was trained in the scene bound with the L2
     // loss; the new defaults would give its network another bound.
-    if raw["config"].get("floor_coverage").is_none() {
+    #[derive(serde::Deserialize)]
+    struct Written {
+        config: WrittenConfig,
+    }
+    #[derive(serde::Deserialize)]
+    struct WrittenConfig {
+        floor_coverage: Option<serde::de::IgnoredAny>,
+        loss: Option<serde::de::IgnoredAny>,
+    }
+    let written: Written = serde_json::from_slice(json).map_err(|e| bad(format!("header: {e}")))?;
+    if written.config.floor_coverage.is_none() {
         header.config.floor_coverage = 0.0;
     }
-    if raw["config"].get("loss").is_none() {
+    if written.config.loss.is_none() {
         header.config.loss = ColorLoss::L2;
     }
     if header.cameras.len() != header.train_views.len() {

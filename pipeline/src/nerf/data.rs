@@ -116,6 +116,8 @@ pub fn load_transforms(path: &Path) -> Result<TransformsJson> {
         Ok(t) => Ok(t),
         Err(first) => {
             let text = std::fs::read_to_string(path).map_err(|e| PipelineError::io(path, e))?;
+            // instant-ngp's original layout is an open format (any extra keys are kept): it is
+            // edited as a JSON value into ours, then read as a typed `TransformsJson`.
             let mut v: serde_json::Value = serde_json::from_str(&text).map_err(|e| parse_err(path, e.to_string()))?;
             let Some(obj) = v.as_object_mut() else { return Err(parse_err(path, "top level is not an object".into())) };
             if obj.contains_key("fl_x") || !obj.contains_key("camera_angle_x") {
