@@ -1,8 +1,8 @@
 //! `glassgrasp twin`: the MuJoCo digital twin.
 //!
-//! - `twin export --scene <scene.json> --out scene.xml [--mode arm|floating]`: the whole model,
-//!   self-contained, for MuJoCo's viewer (`python -m mujoco.viewer --mjcf scene.xml` or
-//!   `simulate scene.xml`).
+//! - `twin export --scene <scene.json> --out scene.xml [--mode arm|floating]`: the whole model
+//!   for MuJoCo's viewer (`python -m mujoco.viewer --mjcf scene.xml` or `simulate scene.xml`):
+//!   the generated scene, and beside it, under `models/`, the robot's MJCF files it includes.
 //! - `twin run --scene <scene.json> --grasps <grasps.npy|json> [--mode arm|floating] --out
 //!   outcomes.json [--trajectory traj.json] [--trial-config trial.json]`: executes every grasp,
 //!   writes the outcomes.
@@ -63,7 +63,7 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 struct ExportArgs {
     #[command(flatten)]
     common: Common,
-    /// Output MJCF file.
+    /// Output MJCF file; the robot's files it includes are written beside it, under `models/`.
     #[arg(long)]
     out: PathBuf,
     /// Leave out the objects' render meshes (visual-only geoms).
@@ -295,8 +295,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let xml = twin::model::mjcf(&scene, &opts)?;
             // Compile it once, so a broken model is reported here rather than in the viewer.
             Twin::new(&scene, &opts)?;
+            // The robot's files go beside the scene, at the relative paths its includes name
+            // (models/ur3e/…, models/robotiq_2f85/…), before the scene that needs them.
+            let dir = a.out.parent().unwrap_or(Path::new(""));
+            for (rel, text) in twin::model::ROBOT_FILES {
+                scenes::mesh::write_atomic(&dir.join(rel), text.as_bytes())?;
+            }
             scenes::mesh::write_atomic(&a.out, xml.as_bytes())?;
-            println!("wrote {} ({} objects, {:?} mode)", a.out.display(), scene.objects.len(), opts.mode);
+            // And load what was written as MuJoCo's viewer will, includes resolved from disk.
+            twin::model::compile_file(&a.out).context("the exported files")?;
+            println!(
+                "wrote {} and the robot's files under {} ({} objects, {:?} mode)",
+                a.out.display(),
+                dir.join("models").display(),
+                scene.objects.len(),
+                opts.mode
+            );
             Ok(())
         }
         TwinCommand::Run(a) => run_trials(a),

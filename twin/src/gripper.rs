@@ -1,4 +1,7 @@
-//! The Robotiq 2F-85 parallel gripper: dimensions, limits and how the model represents it.
+//! The Robotiq 2F-85 parallel gripper: the figures the trials use (stroke, closing speed, the
+//! mount on the flange) and how the model represents it. The MuJoCo model of the gripper
+//! (bodies, masses, pads, tendon, actuator and the sources of their figures) is
+//! `twin/models/robotiq_2f85/`; the twin's tests check it against the geometry here.
 //!
 //! # Frame
 //! The gripper frame is graspnetAPI's (see [`crate::grasp`]): origin at the centre of the
@@ -11,38 +14,25 @@
 //! The model represents it as two prismatic fingers (slide joints along ±y, 0 open to 42.5 mm
 //! closed each) coupled by a joint equality constraint (right = left, so they stay symmetric
 //! about the gripper axis as the parallel linkage does), and one force-limited position
-//! actuator on a fixed tendon `closure = q_left + q_right` (the total closing travel). The
-//! actuator's force acts on each finger with coefficient 1, so its force limit is the force
-//! each pad presses with: the grip force. The linkage's small motion of the tips along the
-//! approach while closing is not modelled.
+//! actuator on a fixed tendon `closure = q_left + q_right` (the total closing travel; see
+//! [`closure_for_width`]). The actuator's force acts on each finger with coefficient 1, so its
+//! force limit (25 N, `2f85.xml`) is the force each pad presses with: the grip force. The
+//! linkage's small motion of the tips along the approach while closing is not modelled.
 //!
 //! # Sources of the figures
 //! - The geometry (stroke, fingertip distance, base, palm, finger links, pads) and the approach
 //!   protocol (pre-grasp offset, preshape) are [`pipeline::grasp::robotiq`]'s, re-exported here:
 //!   the grasp stage checks the gripper that this model executes.
-//! - Grip force 20–235 N, closing speed 20–150 mm/s, mass 0.925 kg: Robotiq 2F-85/2F-140
-//!   instruction manual, §6 specifications.
-//! - Pad friction 0.8: dry rubber on glass, typical tables give 0.6–1.0 (Engineering ToolBox,
-//!   "Friction and friction coefficients"); the lower middle is taken so that grasps are not
-//!   flattered.
+//! - Closing speed 20–150 mm/s: Robotiq 2F-85/2F-140 instruction manual, §6 specifications
+//!   (grip force, mass and pad friction: `2f85.xml`).
 use glam::{DMat3, DMat4, DVec3};
 pub use pipeline::grasp::robotiq::{
     APPROACH_DISTANCE, BASE_LENGTH, BASE_RADIUS, FINGER_THICKNESS, PAD_LENGTH, PAD_THICKNESS, PAD_WIDTH, PALM_HALF, PALM_X,
     PRESHAPE_MARGIN, STROKE, TIP_X, preshape_opening,
 };
 
-/// Travel of each finger from open to closed, m.
-pub const FINGER_TRAVEL: f64 = 0.5 * STROKE;
-/// Grip force limit, N, per pad (published range 20–235 N; a low setting, as for glass).
-pub const GRIP_FORCE: f64 = 25.0;
 /// Closing speed of the total opening, m/s (published 20–150 mm/s; the maximum).
 pub const CLOSING_SPEED: f64 = 0.15;
-/// Total mass, kg.
-pub const MASS: f64 = 0.925;
-/// Mass of one finger (linkage and pad), kg (estimate; the rest is the base).
-pub const FINGER_MASS: f64 = 0.08;
-/// Friction of the pads: sliding, torsional, rolling.
-pub const PAD_FRICTION: [f64; 3] = [0.8, 0.005, 0.0001];
 
 /// `flange_from_gripper`: gripper x along the flange's z, gripper y along the flange's y.
 pub const FLANGE_FROM_GRIPPER: DMat4 = DMat4::from_cols(

@@ -2,7 +2,8 @@
 //! the ground-truth scene, through mujoco-rs 7 (MuJoCo 3.17.0).
 //!
 //! - [`model`]: MJCF generation (desk, objects as free bodies with glass mass and convex
-//!   collision pieces, robot), [`model::mjcf`];
+//!   collision pieces), the robot's static MJCF files (`twin/models/`) it includes, and
+//!   [`model::compile`];
 //! - [`collision`]: the objects' convex decompositions and mass properties;
 //! - [`ur3e`]: the arm's published kinematics and limits, FK and closed-form IK;
 //! - [`gripper`]: the 2F-85's figures and how its linkage is modelled;

@@ -1,6 +1,24 @@
 //! MJCF generation: the desk, every scene object as a free body with the mass of its material and
-//! its convex collision pieces, and the robot (UR3e arm with the 2F-85, or the 2F-85 alone on a
-//! mocap body). The written file is self-contained (meshes inline) and opens in MuJoCo's viewer.
+//! its convex collision pieces, and the keyframe; the robot (UR3e arm with the 2F-85, or the
+//! 2F-85 alone on a mocap body) is included from static MJCF files.
+//!
+//! # The robot's files
+//! The robot lives in `twin/models/` in MuJoCo Menagerie's layout, one folder per robot, each
+//! file with the sources of its figures in its comments: `ur3e/ur3e.xml` (the arm's default
+//! classes and actuators), `ur3e/ur3e_body.xml` (its bodies, base to flange, with the gripper's
+//! body `gripper` on the flange), `robotiq_2f85/2f85.xml` (the gripper's classes, closing
+//! tendon, finger coupling and actuator), `robotiq_2f85/2f85_links.xml` (what body `gripper`
+//! holds) and `robotiq_2f85/2f85_free.xml` (body `gripper` with a free joint, floating mode).
+//! They are `<include>` fragments, not standalone models: MuJoCo's `<attach>` would need a name
+//! prefix on every attached element (an empty one makes MuJoCo warn) and cannot add the free
+//! joint of floating mode, while `<include>` splices the files into the scene, so the compiled
+//! model has exactly the names and structure [`names`] lists. [`mjcf`] writes the class
+//! fragments at the scene's top level and the body fragments inside a `<frame>` at the arm's
+//! placement (or the gripper's parked pose), by the paths of [`ROBOT_FILES`], which are
+//! relative to the scene file (MuJoCo resolves every include, nested ones too, against the
+//! top-level file's folder). [`compile`] loads a scene with the files embedded in this crate
+//! (MuJoCo's virtual file system); `glassgrasp twin export` writes them next to the scene, so
+//! `python -m mujoco.viewer --mjcf scene.xml` opens it.
 //!
 //! # Physics settings and why
 //! - `timestep` 2 ms, `integrator` implicitfast (implicit in velocity-dependent forces, so the
@@ -15,16 +33,19 @@
 //!   default scene's 54 truth grasps it changed 38 successes to 39 at 8× the simulation time.
 //! - The simulated model's geoms have no contact margin. The transit planner checks its paths
 //!   on a second compilation of the same model whose robot geoms have a margin
-//!   ([`ModelOptions::robot_margin`]), so that MuJoCo reports every robot contact within that
-//!   clearance (a margin also makes contacts act at that distance, which is why the simulated
-//!   model has none).
+//!   ([`ModelOptions::robot_margin`], set on the compiled model by [`compile`]), so that MuJoCo
+//!   reports every robot contact within that clearance (a margin also makes contacts act at that
+//!   distance, which is why the simulated model has none).
 //!
 //! # Initial state
 //! `qpos0` is the home pose: each arm body is written at its joint's home angle with the joint's
-//! `ref` at that angle, so the kinematics are the DH chain's and the model opens resting in
-//! MuJoCo's viewer (which starts at `qpos0`, not at the `home` keyframe). The arm's actuators are
-//! position servos on the offset from home (`ctrl` = joint target − home, rad; MuJoCo's
-//! `general` actuator with an affine bias kp·home − kp·q − kv·q̇), so `ctrl` = 0 holds home.
+//! `ref` at that angle (`ur3e_body.xml`), so the kinematics are the DH chain's and the model
+//! opens resting in MuJoCo's viewer (which starts at `qpos0`, not at the `home` keyframe). The
+//! arm's actuators are position servos on the offset from home (`ctrl` = joint target − home,
+//! rad; MuJoCo's `general` actuator with an affine bias kp·home − kp·q − kv·q̇, `ur3e.xml`), so
+//! `ctrl` = 0 holds home. The `home` keyframe (written here) holds the same state.
+//!
+//! # Contacts
 //! - Contacts use `solref` (4 ms, critically damped) = 2 × timestep, the stiffest stable choice,
 //!   and `solimp` (0.95, 0.99, 1 mm): a squeezed glass penetrates a pad by a fraction of a mm.
 //! - Collision filtering: robot geoms have `contype` 2, `conaffinity` 0 (they never collide with
@@ -32,7 +53,7 @@
 //!   each other and with the robot).
 //!
 //! # Friction (sliding coefficient; MuJoCo takes the larger of the two geoms')
-//! - pads 0.8 (rubber on glass, see [`crate::gripper`]);
+//! - pads 0.8 (rubber on glass, see `2f85.xml`), other robot geoms 0.5;
 //! - objects 0.4 (glass on glass, sliding; Engineering ToolBox gives 0.4 for clean glass sliding
 //!   on glass, larger values for static friction);
 //! - desk 0.5 (a laminated wood desk top, wood on glass 0.2–0.6).
@@ -44,14 +65,13 @@
 //! 0.15–0.47 m from the base axis, within the UR3e's 0.5 m reach.
 use crate::collision::{self, Decomposition, Piece};
 use crate::error::{Result, TwinError};
-use crate::gripper as g;
 use crate::ur3e;
 use glam::{DMat3, DMat4, DQuat, DVec3};
+use mujoco_rs::prelude::*;
+use mujoco_rs::wrappers::mj_auxiliary::MjVfs;
 use scenes::ResolvedScene;
 use std::fmt::Write;
-
-mod robot;
-use robot::{KP, write_arm, write_gripper};
+use std::path::Path;
 
 /// Which robot the model carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -108,7 +128,8 @@ pub struct ModelOptions {
     /// Add the objects' render meshes as visual-only geoms (for the viewer; slower to load).
     pub visual_meshes: bool,
     /// Contact margin of the robot's geoms, m: 0 for simulation; the transit planner's
-    /// collision checks use a model with its clearance here.
+    /// collision checks use a model with its clearance here. Not written into the MJCF: [`compile`]
+    /// sets it on the compiled model.
     pub robot_margin: f64,
 }
 
@@ -124,7 +145,8 @@ impl Default for ModelOptions {
     }
 }
 
-/// Names used in the generated model, shared with the simulation code.
+/// Names used in the model (the robot's are those of its files in `twin/models/`), shared with
+/// the simulation code.
 pub mod names {
     /// Arm joint names, base to wrist 3 (also the names of their actuators).
     pub const ARM_JOINTS: [&str; 6] = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"];
@@ -161,6 +183,7 @@ fn quat_wxyz(r: &DMat3) -> String {
     let q = DQuat::from_mat3(r).normalize();
     format!("{} {} {} {}", f(q.w), f(q.x), f(q.y), f(q.z))
 }
+/// MJCF `pos` and `quat` attributes of the rigid transform `t` (m, w x y z).
 fn pose_attrs(t: &DMat4) -> String {
     format!("pos=\"{}\" quat=\"{}\"", v3(t.w_axis.truncate()), quat_wxyz(&DMat3::from_mat4(*t)))
 }
@@ -208,7 +231,93 @@ fn write_piece(x: &mut String, assets: &mut String, obj: &str, k: usize, piece: 
     }
 }
 
-/// The MJCF text of the twin for `scene`.
+/// The robot's MJCF files, as `(path relative to the scene file, contents)`: the paths by which
+/// [`mjcf`]'s scene includes them (and `glassgrasp twin export` writes them), the contents of
+/// `twin/models/`, embedded at build time. See the module docs for what each holds.
+pub const ROBOT_FILES: [(&str, &str); 5] = [
+    (files::UR3E, include_str!("../models/ur3e/ur3e.xml")),
+    (files::UR3E_BODY, include_str!("../models/ur3e/ur3e_body.xml")),
+    (files::GRIPPER, include_str!("../models/robotiq_2f85/2f85.xml")),
+    (files::GRIPPER_LINKS, include_str!("../models/robotiq_2f85/2f85_links.xml")),
+    (files::GRIPPER_FREE, include_str!("../models/robotiq_2f85/2f85_free.xml")),
+];
+
+/// Paths of the robot's files relative to the scene file (and, in the repository, to `twin/`).
+pub mod files {
+    /// The UR3e's default classes and actuators (top level of the scene).
+    pub const UR3E: &str = "models/ur3e/ur3e.xml";
+    /// The UR3e's bodies, base to flange, with the 2F-85's body on the flange (inside the frame
+    /// at the arm's placement).
+    pub const UR3E_BODY: &str = "models/ur3e/ur3e_body.xml";
+    /// The 2F-85's default classes, tendon, finger coupling and actuator (top level of the scene).
+    pub const GRIPPER: &str = "models/robotiq_2f85/2f85.xml";
+    /// What the 2F-85's body `gripper` holds (included by [`UR3E_BODY`] and [`GRIPPER_FREE`]).
+    pub const GRIPPER_LINKS: &str = "models/robotiq_2f85/2f85_links.xml";
+    /// The 2F-85 as a free body (floating mode; inside the frame at the parked pose).
+    pub const GRIPPER_FREE: &str = "models/robotiq_2f85/2f85_free.xml";
+}
+
+/// The name [`compile`] gives the scene text in MuJoCo's virtual file system.
+const SCENE_FILE: &str = "scene.xml";
+
+/// Compiles the scene text `xml` (from [`mjcf`]) with the robot's files of [`ROBOT_FILES`] from
+/// memory, and gives every robot geom the contact margin `robot_margin` (m, ≥ 0; see
+/// [`ModelOptions::robot_margin`]).
+pub fn compile(xml: &str, robot_margin: f64) -> Result<MjModel> {
+    let mut vfs = MjVfs::new();
+    let vfs_error = |e: MjVfsError| TwinError::Model(format!("MuJoCo's virtual file system: {e}"));
+    vfs.add_from_buffer(SCENE_FILE, xml.as_bytes()).map_err(vfs_error)?;
+    for (path, text) in ROBOT_FILES {
+        vfs.add_from_buffer(path, text.as_bytes()).map_err(vfs_error)?;
+    }
+    let mut m = MjModel::from_xml_vfs(SCENE_FILE, &vfs).map_err(|e| TwinError::Model(e.to_string()))?;
+    set_robot_margin(&mut m, robot_margin)?;
+    Ok(m)
+}
+
+/// Compiles a scene file written with the robot's files beside it (as `glassgrasp twin export`
+/// writes them), from the file system, as MuJoCo's viewer loads it.
+pub fn compile_file(path: &Path) -> Result<MjModel> {
+    MjModel::from_xml(path).map_err(|e| TwinError::Model(format!("{}: {e}", path.display())))
+}
+
+/// Sets the contact margin of every geom of the robot (the bodies under [`names::ARM_BASE`] or
+/// a free [`names::GRIPPER_BODY`]) to `margin` (m) and recomputes `body_margin` (the largest
+/// margin + gap of each body's geoms), as MuJoCo's compiler would have from a `margin` in the
+/// robot's default classes.
+fn set_robot_margin(m: &mut MjModel, margin: f64) -> Result<()> {
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(TwinError::invalid("robot margin", format!("{margin} m is not a finite length ≥ 0")));
+    }
+    if margin == 0.0 {
+        return Ok(());
+    }
+    let roots: Vec<usize> = [names::ARM_BASE, names::GRIPPER_BODY]
+        .into_iter()
+        .filter_map(|n| m.name_to_id(MjtObjBase::mjOBJ_BODY, n))
+        .map(|b| m.body_rootid()[b] as usize)
+        .collect();
+    if roots.is_empty() {
+        return Err(TwinError::Model(format!("neither `{}` nor `{}` is in the model", names::ARM_BASE, names::GRIPPER_BODY)));
+    }
+    let ngeom = m.ffi().ngeom as usize;
+    let body_of: Vec<usize> = m.geom_bodyid().iter().map(|&b| b as usize).collect();
+    for (g, &b) in body_of.iter().enumerate() {
+        if roots.contains(&(m.body_rootid()[b] as usize)) {
+            m.geom_margin_mut()[g] = margin;
+        }
+    }
+    let mut body_margin = vec![0.0; m.ffi().nbody as usize];
+    for g in 0..ngeom {
+        let b = body_of[g];
+        body_margin[b] = f64::max(body_margin[b], m.geom_margin()[g] + m.geom_gap()[g]);
+    }
+    m.body_margin_mut().copy_from_slice(&body_margin);
+    Ok(())
+}
+
+/// The MJCF text of the twin for `scene`: the desk, a light, the objects and (arm mode) the
+/// `home` keyframe, with the robot included from [`ROBOT_FILES`] (compile it with [`compile`]).
 pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let mut world = String::new();
     let mut assets = String::new();
@@ -267,11 +376,14 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
         let _ = writeln!(world, "    </body>");
     }
     match opts.mode {
-        Mode::Arm => write_arm(&mut world, &opts.placement),
+        Mode::Arm => {
+            let _ = writeln!(world, "    <frame {}>", pose_attrs(&opts.placement.world_from_base()));
+            let _ = writeln!(world, "      <include file=\"{}\"/>", files::UR3E_BODY);
+            let _ = writeln!(world, "    </frame>");
+        }
         Mode::Floating => {
-            // The gripper is a free body welded to a mocap body that the trial moves: the weld
-            // gives the gripper real velocities, so its pads drag objects by friction (a body
-            // rigidly parented to a mocap body only teleports). Parked above the desk.
+            // The free gripper (2f85_free.xml) is welded to this mocap body, which the trial
+            // moves. Both are parked above the desk.
             let park = "pos=\"0 0 0.6\" quat=\"0 0.707107 0 0.707107\"";
             let _ = writeln!(
                 world,
@@ -279,38 +391,10 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
                 names::GRIPPER_TARGET
             );
             let _ = writeln!(world, "    <frame {park}>");
-            write_gripper(&mut world, "      ", true);
+            let _ = writeln!(world, "      <include file=\"{}\"/>", files::GRIPPER_FREE);
             let _ = writeln!(world, "    </frame>");
         }
     }
-    let mut actuators = String::new();
-    if opts.mode == Mode::Arm {
-        for i in 0..6 {
-            // force = kp·ctrl + kp·home − kp·q − kv·q̇: a position servo on the offset from home.
-            // A positive third bias parameter of a servo (gain = −bias₁) is MuJoCo's dampratio.
-            let [lo, hi] = ur3e::JOINT_LIMITS[i];
-            let home = ur3e::HOME[i];
-            let _ = writeln!(
-                actuators,
-                "    <general name=\"{n}\" joint=\"{n}\" gainprm=\"{kp}\" biastype=\"affine\" biasprm=\"{} -{kp} 1\" ctrlrange=\"{} {}\" forcerange=\"{} {}\"/>",
-                f(KP[i] * home),
-                f(lo - home),
-                f(hi - home),
-                f(-ur3e::TORQUE_LIMITS[i]),
-                f(ur3e::TORQUE_LIMITS[i]),
-                kp = f(KP[i]),
-                n = names::ARM_JOINTS[i]
-            );
-        }
-    }
-    let _ = writeln!(
-        actuators,
-        "    <position name=\"{}\" tendon=\"closure\" kp=\"2000\" dampratio=\"1\" ctrlrange=\"0 {}\" forcerange=\"{} {}\"/>",
-        names::GRIPPER_ACTUATOR,
-        f(g::STROKE),
-        f(-g::GRIP_FORCE),
-        f(g::GRIP_FORCE)
-    );
     let mode = match opts.mode {
         Mode::Arm => "UR3e + Robotiq 2F-85",
         Mode::Floating => "floating Robotiq 2F-85",
@@ -319,28 +403,14 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let _ = writeln!(x, "<!-- glassgrasp digital twin of scene `{}` (seed {}): {mode}.", scene.name, scene.seed);
     let _ = writeln!(
         x,
-        "     Generated by the `twin` crate; the sources of every figure are in twin/src/{{ur3e,gripper,model,collision}}.rs."
+        "     Generated by the `twin` crate (twin/src/model.rs, twin/src/collision.rs): the desk, the objects (glass 2500 kg/m³,"
     );
+    let _ = writeln!(x, "     boxes 170, cans 900, over their analytic volume; exact convex pieces) and the home keyframe.");
     let _ = writeln!(
         x,
-        "     UR3e: published DH (d1 0.15185, a2 -0.24355, a3 -0.2132, d4 0.13105, d5 0.08535, d6 0.0921 m), link masses,"
+        "     The robot is included from models/ (twin/models/ in the repository, written beside this file by `glassgrasp twin"
     );
-    let _ = writeln!(
-        x,
-        "     ±2π joint ranges (elbow ±π), torque limits 54/54/28/12/12/12 N·m; capsule collision geometry along the DH segments."
-    );
-    let _ = writeln!(
-        x,
-        "     2F-85: 85 mm stroke, 25 N grip force (published 20-235 N), pad friction 0.8. The linkage is represented by two"
-    );
-    let _ = writeln!(
-        x,
-        "     prismatic fingers coupled by a joint equality (right = left), driven by one force-limited position actuator on"
-    );
-    let _ = writeln!(
-        x,
-        "     the fixed tendon closure = q_left + q_right. Objects: glass 2500 kg/m³, boxes 170, cans 900, over their analytic volume. -->"
-    );
+    let _ = writeln!(x, "     export`); its files give the sources of its figures. -->");
     if opts.mode == Mode::Arm {
         let _ = writeln!(
             x,
@@ -353,27 +423,9 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
         x,
         "  <option timestep=\"0.002\" integrator=\"implicitfast\" cone=\"elliptic\" impratio=\"10\" solver=\"Newton\" iterations=\"100\" ls_iterations=\"50\"/>"
     );
+    // The main class comes first: the robot's classes, included below, inherit its contacts.
     let _ = writeln!(x, "  <default>");
     let _ = writeln!(x, "    <geom solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/>");
-    let _ = writeln!(x, "    <default class=\"robot\">");
-    let _ = writeln!(
-        x,
-        "      <geom contype=\"2\" conaffinity=\"0\" group=\"1\" rgba=\"0.35 0.45 0.6 1\" friction=\"0.5 0.005 0.0001\"{}/>",
-        if opts.robot_margin > 0.0 { format!(" margin=\"{}\"", f(opts.robot_margin)) } else { String::new() }
-    );
-    let _ = writeln!(x, "      <default class=\"pad\">");
-    let _ = writeln!(
-        x,
-        "        <geom condim=\"4\" friction=\"{} {} {}\" rgba=\"0.15 0.15 0.15 1\"/>",
-        f(g::PAD_FRICTION[0]),
-        f(g::PAD_FRICTION[1]),
-        f(g::PAD_FRICTION[2])
-    );
-    let _ = writeln!(x, "      </default>");
-    let _ = writeln!(x, "      <default class=\"finger\">");
-    let _ = writeln!(x, "        <joint type=\"slide\" damping=\"2\" armature=\"0.01\"/>");
-    let _ = writeln!(x, "      </default>");
-    let _ = writeln!(x, "    </default>");
     let _ = writeln!(x, "    <default class=\"object\">");
     let _ = writeln!(
         x,
@@ -387,6 +439,10 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let _ = writeln!(x, "      <geom contype=\"0\" conaffinity=\"0\" group=\"2\" mass=\"0\"/>");
     let _ = writeln!(x, "    </default>");
     let _ = writeln!(x, "  </default>");
+    if opts.mode == Mode::Arm {
+        let _ = writeln!(x, "  <include file=\"{}\"/>", files::UR3E);
+    }
+    let _ = writeln!(x, "  <include file=\"{}\"/>", files::GRIPPER);
     if !assets.is_empty() {
         let _ = writeln!(x, "  <asset>");
         x.push_str(&assets);
@@ -395,44 +451,33 @@ pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let _ = writeln!(x, "  <worldbody>");
     x.push_str(&world);
     let _ = writeln!(x, "  </worldbody>");
-    let _ = writeln!(x, "  <tendon>");
-    let _ = writeln!(
-        x,
-        "    <fixed name=\"closure\"><joint joint=\"{}\" coef=\"1\"/><joint joint=\"{}\" coef=\"1\"/></fixed>",
-        names::FINGERS[0],
-        names::FINGERS[1]
-    );
-    let _ = writeln!(x, "  </tendon>");
-    let _ = writeln!(x, "  <equality>");
-    let _ = writeln!(
-        x,
-        "    <joint joint1=\"{}\" joint2=\"{}\" polycoef=\"0 1 0 0 0\" solref=\"0.004 1\"/>",
-        names::FINGERS[1],
-        names::FINGERS[0]
-    );
-    if opts.mode == Mode::Floating {
-        let _ =
-            writeln!(x, "    <weld body1=\"{}\" body2=\"{}\" solref=\"0.004 1\"/>", names::GRIPPER_TARGET, names::GRIPPER_BODY);
-    }
-    let _ = writeln!(x, "  </equality>");
-    let _ = writeln!(x, "  <actuator>");
-    x.push_str(&actuators);
-    let _ = writeln!(x, "  </actuator>");
-    if opts.mode == Mode::Arm {
-        // Home keyframe (= qpos0): objects where the scene puts them, arm at HOME, gripper open.
-        let mut qpos = Vec::new();
-        for o in &scene.objects {
-            let t = o.world_from_object.translation.as_dvec3();
-            let q = o.world_from_object.rotation.as_dquat().normalize();
-            qpos.extend([t.x, t.y, t.z, q.w, q.x, q.y, q.z]);
+    match opts.mode {
+        Mode::Arm => {
+            // Home keyframe (= qpos0): objects where the scene puts them, arm at HOME, gripper open.
+            let mut qpos = Vec::new();
+            for o in &scene.objects {
+                let t = o.world_from_object.translation.as_dvec3();
+                let q = o.world_from_object.rotation.as_dquat().normalize();
+                qpos.extend([t.x, t.y, t.z, q.w, q.x, q.y, q.z]);
+            }
+            qpos.extend(ur3e::HOME);
+            qpos.extend([0.0, 0.0]);
+            let ctrl = vec![0.0; 7];
+            let join = |v: &[f64]| v.iter().map(|a| f(*a)).collect::<Vec<_>>().join(" ");
+            let _ = writeln!(x, "  <keyframe>");
+            let _ = writeln!(x, "    <key name=\"home\" qpos=\"{}\" ctrl=\"{}\"/>", join(&qpos), join(&ctrl));
+            let _ = writeln!(x, "  </keyframe>");
         }
-        qpos.extend(ur3e::HOME);
-        qpos.extend([0.0, 0.0]);
-        let ctrl = vec![0.0; 7];
-        let join = |v: &[f64]| v.iter().map(|a| f(*a)).collect::<Vec<_>>().join(" ");
-        let _ = writeln!(x, "  <keyframe>");
-        let _ = writeln!(x, "    <key name=\"home\" qpos=\"{}\" ctrl=\"{}\"/>", join(&qpos), join(&ctrl));
-        let _ = writeln!(x, "  </keyframe>");
+        Mode::Floating => {
+            let _ = writeln!(x, "  <equality>");
+            let _ = writeln!(
+                x,
+                "    <weld body1=\"{}\" body2=\"{}\" solref=\"0.004 1\"/>",
+                names::GRIPPER_TARGET,
+                names::GRIPPER_BODY
+            );
+            let _ = writeln!(x, "  </equality>");
+        }
     }
     let _ = writeln!(x, "</mujoco>");
     Ok(x)

@@ -144,9 +144,8 @@ impl Twin {
     pub fn with_trial_config(scene: &ResolvedScene, opts: &ModelOptions, trial: TrialConfig) -> Result<Twin> {
         trial.validate()?;
         let xml = model::mjcf(scene, opts)?;
-        let m = MjModel::from_xml_string(&xml).map_err(|e| TwinError::Model(e.to_string()))?;
-        let plan_xml = model::mjcf(scene, &ModelOptions { robot_margin: trial.transit_clearance, ..*opts })?;
-        let plan_model = MjModel::from_xml_string(&plan_xml).map_err(|e| TwinError::Model(e.to_string()))?;
+        let m = model::compile(&xml, opts.robot_margin)?;
+        let plan_model = model::compile(&xml, trial.transit_clearance)?;
         let ix = ModelIndex::new(&m, scene, opts.mode)?;
         if plan_model.ffi().ngeom != m.ffi().ngeom || plan_model.ffi().nq != m.ffi().nq {
             return Err(TwinError::Model("the planning model differs from the simulated one in its geoms or joints".into()));

@@ -1,6 +1,7 @@
-//! The Universal Robots UR3e: its published Denavit–Hartenberg kinematics, link masses, joint and
-//! torque limits, forward kinematics and the closed-form inverse kinematics (all up to eight
-//! solutions).
+//! The Universal Robots UR3e: its published Denavit–Hartenberg kinematics, joint and speed
+//! limits, the home pose, forward kinematics and the closed-form inverse kinematics (all up to
+//! eight solutions). The MuJoCo model of the arm (links, masses, torque limits, actuators) is
+//! `twin/models/ur3e/`; the twin's tests check that its kinematics are this chain's.
 //!
 //! # Frames
 //! `base` is DH frame 0 of the arm: origin on the base joint axis at the mounting face, z up along
@@ -9,13 +10,12 @@
 //! base frame, because a2 and a3 are negative).
 //!
 //! # Sources of the figures
-//! - DH parameters, link masses and centres of mass: Universal Robots, "DH parameters for
-//!   calculations of kinematics and dynamics" (UR support article, table for the UR3e).
+//! - DH parameters: Universal Robots, "DH parameters for calculations of kinematics and
+//!   dynamics" (UR support article, table for the UR3e; its masses and centres of mass are in
+//!   the model's `ur3e_body.xml`).
 //! - Joint ranges: UR3e technical specifications ("working range ±360° on all joints"); the elbow
 //!   is held to ±180° here, which is what the arm's own geometry allows without folding into
 //!   itself.
-//! - Torque limits: UR3e joint sizes (base, shoulder: size 1 with 54 N·m rated; elbow: 28 N·m;
-//!   wrists: 12 N·m, UR "max joint torques" support article).
 //! - Speed limits: UR3e specifications (base, shoulder, elbow 180 °/s; wrists 360 °/s).
 //!
 //! # Inverse kinematics
@@ -48,19 +48,11 @@ pub const DH_D: [f64; 6] = [D1, 0.0, 0.0, D4, D5, D6];
 pub const DH_ALPHA: [f64; 6] =
     [std::f64::consts::FRAC_PI_2, 0.0, 0.0, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 0.0];
 
-/// Link masses, kg (UR DH table, UR3e).
-pub const LINK_MASS: [f64; 6] = [1.98, 3.4445, 1.437, 0.871, 0.805, 0.261];
-/// Centres of mass of the links in their DH frames (frame i after joint i), m (UR DH table).
-pub const LINK_COM: [[f64; 3]; 6] =
-    [[0.0, -0.02, 0.0], [0.13, 0.0, 0.1157], [0.05, 0.0, 0.0238], [0.0, 0.0, 0.01], [0.0, 0.0, 0.01], [0.0, 0.0, -0.02]];
-
 /// Joint position limits, rad (±2π; elbow ±π, see the module notes).
 pub const JOINT_LIMITS: [[f64; 2]; 6] = {
     use std::f64::consts::{PI, TAU};
     [[-TAU, TAU], [-TAU, TAU], [-PI, PI], [-TAU, TAU], [-TAU, TAU], [-TAU, TAU]]
 };
-/// Joint torque limits, N·m.
-pub const TORQUE_LIMITS: [f64; 6] = [54.0, 54.0, 28.0, 12.0, 12.0, 12.0];
 /// Joint speed limits, rad/s.
 pub const SPEED_LIMITS: [f64; 6] = {
     use std::f64::consts::PI;
@@ -98,12 +90,6 @@ pub fn dh_transform(theta: f64, d: f64, a: f64, alpha: f64) -> DMat4 {
         d,
         1.0,
     ])
-}
-
-/// The fixed part `Tz(d) Tx(a) Rx(α)` of joint `i`'s DH transform (what follows the joint's
-/// rotation about z).
-pub fn dh_fixed(i: usize) -> DMat4 {
-    dh_transform(0.0, DH_D[i], DH_A[i], DH_ALPHA[i])
 }
 
 /// Forward kinematics: `base_from_flange` for joint angles `q` (rad).

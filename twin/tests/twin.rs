@@ -260,7 +260,7 @@ fn a_recorded_arm_trial_replays_bit_for_bit_from_its_controls() {
     let traj = traj.unwrap();
     assert_eq!(traj.frames.len(), result.steps + 1);
     // Replay on a fresh MjData of the exported model text, as MuJoCo's Python bindings would.
-    let model = mujoco_rs::prelude::MjModel::from_xml_string(twin.xml()).unwrap();
+    let model = twin::model::compile(twin.xml(), 0.0).unwrap();
     let mut data = model.make_data();
     let f0 = &traj.frames[0];
     data.qpos_mut().copy_from_slice(&f0.qpos);
