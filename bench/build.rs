@@ -18,7 +18,7 @@ const CRATES: [(&str, &str, &[&str]); 6] = [
     ("scenes", "scenes", &["presets"]),
     ("renderer", "renderer", &[]),
     ("pipeline", "pipeline", &[]),
-    ("twin", "twin", &[]),
+    ("twin", "twin", &["models"]),
     ("gpu", "gpu", &[]),
     ("bench", "bench", &["configs"]),
 ];
