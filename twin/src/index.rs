@@ -43,6 +43,8 @@ pub(crate) struct ModelIndex {
 
 impl ModelIndex {
     /// The tables of `m`, the model of `scene` in `mode`.
+    // Long on purpose: one lookup per table of the index, each with the error naming what the
+    // model lacks.
     pub(crate) fn new(m: &MjModel, scene: &ResolvedScene, mode: Mode) -> Result<ModelIndex> {
         let body =
             |n: &str| m.name_to_id(MjtObjBase::mjOBJ_BODY, n).ok_or_else(|| TwinError::Model(format!("body `{n}` missing")));

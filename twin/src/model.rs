@@ -318,6 +318,8 @@ fn set_robot_margin(m: &mut MjModel, margin: f64) -> Result<()> {
 
 /// The MJCF text of the twin for `scene`: the desk, a light, the objects and (arm mode) the
 /// `home` keyframe, with the robot included from [`ROBOT_FILES`] (compile it with [`compile`]).
+// Long on purpose: the model file from top to bottom, in MJCF's order (compiler, options,
+// defaults, assets, world, equality, keyframe), so that it reads as the file it writes.
 pub fn mjcf(scene: &ResolvedScene, opts: &ModelOptions) -> Result<String> {
     let mut world = String::new();
     let mut assets = String::new();

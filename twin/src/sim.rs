@@ -194,6 +194,10 @@ impl Twin {
     }
 
     /// Runs one grasp; `trajectory_every` > 0 records the state every that many steps.
+    // Long on purpose: the trial's phases in order (transit, approach, settle, close, lift and
+    // hold), each a loop over MuJoCo steps that shares the data, the recording, the step count,
+    // the peak speed and the result, and may end the trial; split apart they would pass all of
+    // them around and hide the sequence the module docs describe.
     pub fn run_trial(
         &self,
         data: &mut MjData<&MjModel>,

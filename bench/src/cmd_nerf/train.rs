@@ -208,6 +208,8 @@ pub(super) fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
 }
 
 /// `nerf train`: trains the NeRF on a transforms.json and writes its model and report.
+// Long on purpose: the command's sequence (checks, data, trainer, schedule, scoring, report),
+// each step a call into `pipeline::nerf` with this command's printing between them.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     // Every argument and output is checked before the data is read and training starts.
     if a.budget_s.is_some_and(|b| !(b > 0.0)) {
