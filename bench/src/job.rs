@@ -170,8 +170,9 @@ impl StageCall {
     }
 }
 
-/// Writes the shell `lines` that a stage ran as `dir/commands.sh` (`sh commands.sh` in the
-/// stage folder reruns it).
+/// Writes the shell `lines` that a stage ran as `dir/commands.sh` (`sh commands.sh` reruns its
+/// commands; the glue a stage runs before and after them, see [`SceneJob::commands_with`], is
+/// not in it).
 pub fn write_commands(dir: &Path, lines: &[String]) -> anyhow::Result<()> {
     let script = format!("#!/bin/sh\nset -e\n{}\n", lines.join("\n"));
     Ok(scenes::mesh::write_atomic(&dir.join("commands.sh"), script.as_bytes())?)
