@@ -71,11 +71,6 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// A scene from a spec file, a preset name or a `scene.json`.
-fn load_scene(what: &str) -> anyhow::Result<ResolvedScene> {
-    Ok(scenes::load_scene(what, None)?)
-}
-
 /// Object clouds sampled from the true meshes, and the desk top around them (4 mm grid, without
 /// the objects' footprints, within 0.12 m of their bounding box).
 fn sample_truth(scene: &ResolvedScene, n: usize, seed: u64) -> (Vec<(u32, PointCloud)>, PointCloud) {
@@ -156,7 +151,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("invalid value for `--ap-top-k`: 0 (must be at least 1; graspnetAPI uses 50)");
     }
     pipeline::cloud::ply::check_output_folder(&args.out)?;
-    let truth_scene = args.truth.as_deref().map(load_scene).transpose()?;
+    let truth_scene = args.truth.as_deref().map(|t| scenes::load_scene(t, None)).transpose()?;
     let t_read = Instant::now();
     let inputs = match &args.sample {
         Some(spec) => sampled_inputs(&args, spec)?,
@@ -176,7 +171,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(truth) = &inputs.truth_name {
         let scene = match truth_scene {
             Some(scene) => scene,
-            None => load_scene(truth)?,
+            None => scenes::load_scene(truth, None)?,
         };
         let candidates: u64 = prediction.objects.iter().map(|o| o.candidates).sum();
         let t1 = Instant::now();
@@ -201,7 +196,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// `--sample`: clouds sampled from the true meshes, written into the output folder; the desk
 /// plane is z = 0, and the scene is the truth.
 fn sampled_inputs(args: &Args, spec: &str) -> anyhow::Result<Inputs> {
-    let scene = load_scene(spec)?;
+    let scene = scenes::load_scene(spec, None)?;
     let (objects, desk) = sample_truth(&scene, args.points_per_object, args.seed);
     let mut all = desk.clone();
     for (id, c) in &objects {

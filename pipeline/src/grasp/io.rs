@@ -100,7 +100,12 @@ pub fn read_grasps_npy(path: &Path) -> Result<Vec<Grasp>> {
 /// Reads `grasps.json`, keeping μ_min and the contacts.
 pub fn read_grasps_json(path: &Path) -> Result<(Vec<Grasp>, GraspsFile)> {
     let text = std::fs::read_to_string(path).map_err(|e| PipelineError::io(path, e))?;
-    let file: GraspsFile = serde_json::from_str(&text)
+    parse_grasps_json(&text, path)
+}
+
+/// [`read_grasps_json`] of the text `text` read from `path` (which errors name).
+fn parse_grasps_json(text: &str, path: &Path) -> Result<(Vec<Grasp>, GraspsFile)> {
+    let file: GraspsFile = serde_json::from_str(text)
         .map_err(|e| PipelineError::Parse { path: path.into(), message: format!("not a grasps.json: {e}") })?;
     if file.format_version != GRASPS_JSON_VERSION {
         return Err(PipelineError::Parse {
@@ -133,7 +138,7 @@ pub fn read_grasps(path: &Path) -> Result<Vec<Grasp>> {
         Some("json") => {
             let text = std::fs::read_to_string(path).map_err(|e| PipelineError::io(path, e))?;
             if !text.trim_start().starts_with('[') {
-                return Ok(read_grasps_json(path)?.0);
+                return Ok(parse_grasps_json(&text, path)?.0);
             }
             let rows: Vec<Vec<f64>> = serde_json::from_str(&text).map_err(|e| parse(format!("not a list of grasp rows: {e}")))?;
             rows.iter().enumerate().map(|(i, r)| Grasp::from_row(r).map_err(|e| parse(format!("row {i}: {e}")))).collect()
