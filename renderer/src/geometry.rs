@@ -134,6 +134,10 @@ impl Geometry {
     pub fn bounds(&self) -> (Vec3, Vec3) {
         self.bounds
     }
+    /// Corners of the triangle in slot `slot` (the id [`Hit::prim`] reports), world m.
+    pub fn triangle(&self, slot: usize) -> [Vec3; 3] {
+        self.tris[slot].v.map(Vec3::from)
+    }
 
     /// Closest hit along `origin + t dir`, t ∈ (0, tmax), ignoring triangle `skip`.
     pub fn intersect(&self, origin: Vec3, dir: Vec3, tmax: f32, skip: u32) -> Option<Hit> {

@@ -13,7 +13,7 @@
 use crate::error::{RenderError, Result};
 use crate::film::ViewBuffers;
 use crate::integrator::{CausticMode, RayCounts, ground_truth, radiance};
-use crate::sampling::{Sampler, string_key, tent};
+use crate::sampling::{Sampler, string_key};
 use crate::scene::RenderScene;
 use glam::{Mat3, Vec2, Vec3};
 use rayon::prelude::*;
@@ -123,7 +123,8 @@ impl RenderOptions {
 /// scene come on top, once for all views.
 pub fn view_memory_bytes(width: u32, height: u32) -> u64 {
     let film = 2 * std::mem::size_of::<Vec3>() + 2 * std::mem::size_of::<f32>() + std::mem::size_of::<u16>();
-    let tiles = std::mem::size_of::<(usize, Vec3, f32, f32, Vec3, u16)>();
+    // Per pixel of a tile: its ground-truth record and its splat sums (Σ w·L, Σ w).
+    let tiles = std::mem::size_of::<TruthRecord>() + std::mem::size_of::<Vec3>() + std::mem::size_of::<f32>();
     let encoder = std::mem::size_of::<Vec3>();
     width as u64 * height as u64 * (film + tiles + encoder) as u64
 }
@@ -271,33 +272,102 @@ pub fn planned_rigs(scene: &ResolvedScene, opts: &RenderOptions) -> Result<Vec<R
         .collect()
 }
 
-/// One pixel of a tile: index, radiance, depth, opaque depth, normal, instance id.
-type PixelRecord = (usize, Vec3, f32, f32, Vec3, u16);
+/// Ground truth of one pixel of a tile: index, depth, opaque depth, normal, instance id.
+type TruthRecord = (usize, f32, f32, Vec3, u16);
 
-/// Renders one camera: the path-traced image (`opts.spp` tent-filtered samples per pixel) and the
-/// ground-truth buffers from the pixel-centre rays. `camera_key` keys the camera's random numbers
-/// (use [`camera_key`]). The result does not depend on the number of threads.
+/// The weighted radiance a tile's samples splat into the film: the tile's pixels and a margin
+/// of one pixel on every side (the tent filter's radius), row-major from `origin`.
+struct TileFilm {
+    /// Film pixel (x, y) of the first entry (may be −1: outside the image).
+    origin: (i32, i32),
+    /// Entries per row.
+    width: i32,
+    /// Σ w·L per entry (linear RGB).
+    weighted: Vec<Vec3>,
+    /// Σ w per entry.
+    weights: Vec<f32>,
+}
+
+impl TileFilm {
+    fn new(x0: i32, y0: i32, x1: i32, y1: i32) -> Self {
+        let (width, height) = (x1 - x0 + 2, y1 - y0 + 2);
+        let n = (width * height) as usize;
+        TileFilm { origin: (x0 - 1, y0 - 1), width, weighted: vec![Vec3::ZERO; n], weights: vec![0.0; n] }
+    }
+
+    /// Splats radiance `l` of a sample at film position (x + u.x, y + u.y) (px, u in [0, 1)²,
+    /// pixel centres at k + 0.5) into the 2 × 2 pixels whose tent filter of radius 1 covers it,
+    /// weight (1 − |dx|)(1 − |dy|). Pixel (x, y) must lie in this tile.
+    fn splat(&mut self, x: i32, y: i32, u: Vec2, l: Vec3) {
+        // The lower-left of the four centres, and the sample's offset from it in [0, 1).
+        let lower = |k: i32, u: f32| if u < 0.5 { (k - 1, u + 0.5) } else { (k, u - 0.5) };
+        let ((kx, fx), (ky, fy)) = (lower(x, u.x), lower(y, u.y));
+        for (dy, wy) in [(0, 1.0 - fy), (1, fy)] {
+            for (dx, wx) in [(0, 1.0 - fx), (1, fx)] {
+                let (ex, ey) = (kx + dx - self.origin.0, ky + dy - self.origin.1);
+                let i = (ey * self.width + ex) as usize;
+                let w = wx * wy;
+                self.weighted[i] += w * l;
+                self.weights[i] += w;
+            }
+        }
+    }
+
+    /// Adds this tile's sums into the view-wide sums of a `w × h` film (entries outside it dropped).
+    fn add_into(&self, weighted: &mut [Vec3], weights: &mut [f32], w: u32, h: u32) {
+        for (k, (wl, wt)) in self.weighted.iter().zip(&self.weights).enumerate() {
+            let (x, y) = (self.origin.0 + k as i32 % self.width, self.origin.1 + k as i32 / self.width);
+            if (0..w as i32).contains(&x) && (0..h as i32).contains(&y) {
+                let i = (y as u32 * w + x as u32) as usize;
+                weighted[i] += *wl;
+                weights[i] += *wt;
+            }
+        }
+    }
+}
+
+/// The key of sample position (x, y)'s random numbers: `y · w + x` inside the image, and beyond
+/// `w · h` for the ring of positions one pixel outside it (x or y = −1, w or h).
+fn sample_pixel_key(x: i32, y: i32, w: u32, h: u32) -> u64 {
+    if (0..w as i32).contains(&x) && (0..h as i32).contains(&y) {
+        (y as u64) * w as u64 + x as u64
+    } else {
+        w as u64 * h as u64 + (y + 1) as u64 * (w as u64 + 2) + (x + 1) as u64
+    }
+}
+
+/// Renders one camera: the path-traced image and the ground-truth buffers from the pixel-centre
+/// rays. The image is the tent filter of radius 1 px over the radiance: `opts.spp` samples drawn
+/// uniformly in each pixel, and in a ring of pixels one pixel outside the image (as Mitsuba's
+/// `sample_border`, so edge pixels see the whole filter), each splatted into the 2 × 2 pixels
+/// it covers with its filter weight; a pixel is Σ w·L / Σ w. Splatting feeds each sample to four
+/// pixels, so a pixel's variance is 4/9 of importance-sampling the tent (one pixel per sample).
+/// `camera_key` keys the camera's random numbers (use [`camera_key`]). Tiles are summed in a
+/// fixed order, so the result does not depend on the number of threads.
 pub fn render_view(scene: &RenderScene, camera: &Camera, camera_key: u64, opts: &RenderOptions) -> (ViewBuffers, RayCounts) {
     let (w, h) = (camera.width, camera.height);
-    let tile = opts.tile.max(1);
-    let (tx, ty) = (w.div_ceil(tile), h.div_ceil(tile));
+    let tile = opts.tile.max(1) as i32;
+    // Tiles over the sample positions −1 … w (and −1 … h): the image and its one-pixel ring.
+    let (sw, sh) = (w as i32 + 2, h as i32 + 2);
+    let (tx, ty) = ((sw + tile - 1) / tile, (sh + tile - 1) / tile);
     let rot = Mat3::from_quat(camera.world_from_camera.rotation);
     let eye = camera.centre();
-    let tiles: Vec<(u32, u32)> = (0..ty).flat_map(|j| (0..tx).map(move |i| (i, j))).collect();
-    let results: Vec<(Vec<PixelRecord>, RayCounts)> = tiles
+    let tiles: Vec<(i32, i32)> = (0..ty).flat_map(|j| (0..tx).map(move |i| (i, j))).collect();
+    let results: Vec<(TileFilm, Vec<TruthRecord>, RayCounts)> = tiles
         .par_iter()
         .map(|&(i, j)| {
+            let (x0, y0) = (i * tile - 1, j * tile - 1);
+            let (x1, y1) = ((x0 + tile).min(w as i32 + 1), (y0 + tile).min(h as i32 + 1));
             let mut counts = RayCounts::default();
-            let mut px = Vec::with_capacity((tile * tile) as usize);
-            for y in j * tile..((j + 1) * tile).min(h) {
-                for x in i * tile..((i + 1) * tile).min(w) {
-                    let index = (y * w + x) as usize;
-                    let mut sum = Vec3::ZERO;
+            let mut film = TileFilm::new(x0, y0, x1, y1);
+            let mut truth = Vec::with_capacity((tile * tile) as usize);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let key = sample_pixel_key(x, y, w, h);
                     for s in 0..opts.spp {
-                        let mut sampler = Sampler::new(opts.seed, camera_key, index as u64, s as u64);
-                        let off = sampler.next2();
-                        let p = Vec2::new(x as f32 + 0.5 + tent(off.x), y as f32 + 0.5 + tent(off.y));
-                        let d = (rot * camera.direction_camera(p)).normalize();
+                        let mut sampler = Sampler::new(opts.seed, camera_key, key, s as u64);
+                        let u = sampler.next2();
+                        let d = (rot * camera.direction_camera(Vec2::new(x as f32, y as f32) + u)).normalize();
                         let mut l = radiance(scene, eye, d, &mut sampler, opts.max_depth, opts.caustics, &mut counts);
                         if !l.is_finite() {
                             l = Vec3::ZERO;
@@ -306,30 +376,37 @@ pub fn render_view(scene: &RenderScene, camera: &Camera, camera_key: u64, opts: 
                         if opts.clamp > 0.0 && m > opts.clamp {
                             l *= opts.clamp / m;
                         }
-                        sum += l;
+                        film.splat(x, y, u, l);
+                    }
+                    if !((0..w as i32).contains(&x) && (0..h as i32).contains(&y)) {
+                        continue;
                     }
                     let dc = camera.direction_camera(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
                     let len = dc.length();
                     let gt = ground_truth(scene, eye, (rot * dc) / len);
                     // The camera-frame direction has z = 1, so z-depth = distance / |dc|.
                     let z = |t: Option<f32>| t.map_or(0.0, |t| t / len);
-                    px.push((index, sum / opts.spp as f32, z(gt.first_t), z(gt.opaque_t), gt.first_normal, gt.first_id));
+                    truth.push((key as usize, z(gt.first_t), z(gt.opaque_t), gt.first_normal, gt.first_id));
                 }
             }
-            (px, counts)
+            (film, truth, counts)
         })
         .collect();
     let mut view = ViewBuffers::new(w, h);
     let mut counts = RayCounts::default();
-    for (px, c) in results {
+    let mut weights = vec![0.0f32; view.rgb.len()];
+    for (film, truth, c) in results {
         counts.add(&c);
-        for (i, rgb, d, dop, n, id) in px {
-            view.rgb[i] = rgb;
+        film.add_into(&mut view.rgb, &mut weights, w, h);
+        for (i, d, dop, n, id) in truth {
             view.depth[i] = d;
             view.depth_opaque[i] = dop;
             view.normals[i] = n;
             view.mask[i] = id;
         }
+    }
+    for (rgb, wt) in view.rgb.iter_mut().zip(&weights) {
+        *rgb = if *wt > 0.0 { *rgb / *wt } else { Vec3::ZERO };
     }
     (view, counts)
 }
@@ -410,4 +487,59 @@ pub fn render_scene(
         TransformsJson::from_rig(rig, aabb).write(&dir.join("transforms.json"))?;
     }
     Ok(RenderSummary { views, total_seconds: start.elapsed().as_secs_f64(), prepare_seconds, triangles: scene.triangle_count() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tent of radius 1 at offset d, px.
+    fn tent(d: f32) -> f32 {
+        (1.0 - d.abs()).max(0.0)
+    }
+
+    #[test]
+    fn a_splat_gives_four_pixels_their_tent_weights_summing_to_one() {
+        let mut film = TileFilm::new(3, 5, 7, 9);
+        for (x, y, u) in [(3, 5, Vec2::new(0.1, 0.9)), (6, 8, Vec2::new(0.75, 0.25)), (4, 6, Vec2::new(0.5, 0.0))] {
+            film.weighted.fill(Vec3::ZERO);
+            film.weights.fill(0.0);
+            film.splat(x, y, u, Vec3::new(1.0, 2.0, 3.0));
+            let p = Vec2::new(x as f32, y as f32) + u;
+            let mut total = 0.0;
+            for (k, w) in film.weights.iter().enumerate() {
+                let (px, py) = (film.origin.0 + k as i32 % film.width, film.origin.1 + k as i32 / film.width);
+                let want = tent(p.x - (px as f32 + 0.5)) * tent(p.y - (py as f32 + 0.5));
+                assert!((w - want).abs() < 1e-6, "pixel ({px}, {py}) of a sample at {p}: {w} vs {want}");
+                assert_eq!(film.weighted[k], *w * Vec3::new(1.0, 2.0, 3.0));
+                total += w;
+            }
+            assert!((total - 1.0).abs() < 1e-6, "weights sum to {total}");
+        }
+    }
+
+    #[test]
+    fn tile_sums_land_on_their_film_pixels_and_the_ring_outside_is_dropped() {
+        // A tile in the image's corner: its margin lies at x = −1 and y = −1, outside the film.
+        let mut film = TileFilm::new(-1, -1, 2, 2);
+        film.splat(-1, -1, Vec2::new(0.9, 0.9), Vec3::ONE); // centres (−0.5, −0.5) … (0.5, 0.5)
+        let (mut weighted, mut weights) = (vec![Vec3::ZERO; 4 * 3], vec![0.0; 4 * 3]);
+        film.add_into(&mut weighted, &mut weights, 4, 3);
+        // Only pixel (0, 0) is in the film: weight (0.9 − 0.5)², the three others are dropped.
+        assert!((weights[0] - 0.16).abs() < 1e-6, "{}", weights[0]);
+        assert!(weights[1..].iter().all(|w| *w == 0.0));
+        assert_eq!(weighted[0], Vec3::splat(weights[0]));
+    }
+
+    #[test]
+    fn sample_keys_are_unique_over_the_image_and_its_ring() {
+        let (w, h) = (5u32, 3u32);
+        let mut keys: Vec<u64> =
+            (-1..=h as i32).flat_map(|y| (-1..=w as i32).map(move |x| sample_pixel_key(x, y, w, h))).collect();
+        assert_eq!(sample_pixel_key(2, 1, w, h), 7, "inside: y · w + x, as the pixel index");
+        let n = keys.len();
+        keys.sort();
+        keys.dedup();
+        assert_eq!(keys.len(), n);
+    }
 }

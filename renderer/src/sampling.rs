@@ -1,4 +1,4 @@
-//! Counter-based sample streams and the warps from the unit square to directions and pixels.
+//! Counter-based sample streams and the warps from the unit square to directions.
 use glam::{Vec2, Vec3};
 use scenes::rng;
 use std::f32::consts::{PI, TAU};
@@ -35,13 +35,6 @@ impl Sampler {
 /// A stable 64-bit key of a string (FNV-1a), used to key a camera's samples by its rig and name.
 pub fn string_key(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
-}
-
-/// Offset in (−1, 1) distributed as the tent filter of radius 1 (pdf 1 − |x|): sampling pixel
-/// positions with it filters the image by importance sampling, so every sample has weight 1.
-#[inline]
-pub fn tent(u: f32) -> f32 {
-    if u < 0.5 { (2.0 * u).sqrt() - 1.0 } else { 1.0 - (2.0 - 2.0 * u).sqrt() }
 }
 
 /// Orthonormal basis (t, b) completing unit `n` (Duff et al. 2017), right-handed: t × b = n.
@@ -89,16 +82,6 @@ pub fn luminance(c: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    #[test]
-    fn tent_has_triangular_density() {
-        // The CDF of the tent on (−1, 1) is (1 + x)² / 2 for x < 0; the warp must invert it.
-        for i in 1..100 {
-            let u = i as f32 / 200.0;
-            let x = tent(u);
-            assert!(((1.0 + x).powi(2) / 2.0 - u).abs() < 1e-5);
-            assert!((tent(1.0 - u) + x).abs() < 1e-5, "symmetric");
-        }
-    }
     #[test]
     fn basis_is_orthonormal() {
         for i in 0..200 {

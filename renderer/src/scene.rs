@@ -190,6 +190,11 @@ impl RenderScene {
         self.geometry.len()
     }
 
+    /// The scene's triangles in their BVH, for direct ray queries (benchmarks, ray dumps).
+    pub fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
     /// The dielectric boundary description of instance `inst`, if it is a dielectric.
     pub(crate) fn boundary(&self, inst: u32, entering: bool) -> Option<Boundary> {
         match self.instances[inst as usize].material {

@@ -306,3 +306,41 @@ fn a_white_floor_under_a_studio_environment_has_the_analytic_radiance() {
     let mean = view.rgb.iter().map(|p| p.x as f64).sum::<f64>() / view.rgb.len() as f64;
     assert!((mean / expected - 1.0).abs() < 0.01, "floor radiance {mean} vs analytic {expected}");
 }
+
+#[test]
+fn a_sharp_edge_renders_as_the_tent_filtered_step() {
+    // A black wall covering the left of the view in front of a uniform environment of radiance 1.
+    let cam = Camera::look_at("edge", 32, 8, 0.1, Vec3::new(0.0, -1.0, 0.0), Vec3::ZERO);
+    let black = Material::Diffuse { texture: Texture::Constant { color: [0.0; 3] } };
+    // The wall's right edge at world x = e_x projects to image column 16, between pixels 15 and 16, where
+    // the tent (0.125 and 0.875) differs from a box (0 and 1) and from Mitsuba's Gaussian (0.16, 0.84).
+    let (x0, _) = cam.project(Vec3::ZERO).unwrap();
+    let (x1, _) = cam.project(Vec3::new(0.01, 0.0, 0.0)).unwrap();
+    let per_m = (x1.x - x0.x) / 0.01;
+    let e_x = (16.0 - x0.x) / per_m;
+    let (near, far) = if per_m > 0.0 { (-1.0, e_x) } else { (e_x, 1.0) };
+    let wall = Instance {
+        id: 1,
+        mesh: box_mesh(Vec3::new(0.5 * (near + far), 0.0, 0.0), Vec3::new(0.5 * (far - near), 0.001, 1.0)),
+        material: black,
+    };
+    let scene = RenderScene::new(vec![wall], &[], uniform_env(1.0)).unwrap();
+    let (view, _) = render_view(&scene, &cam, 1, &options(8192));
+    // The step's edge at column e: pixel k (centre k + 0.5) sees the tent's share beyond it.
+    let edge = cam.project(Vec3::new(e_x, -0.001, 0.0)).unwrap().0.x;
+    let bright = |d: f32| match d {
+        d if d <= -1.0 => 0.0,
+        d if d <= 0.0 => 0.5 * (1.0 + d).powi(2),
+        d if d <= 1.0 => 1.0 - 0.5 * (1.0 - d).powi(2),
+        _ => 1.0,
+    };
+    for y in 0..cam.height {
+        for x in 0..cam.width {
+            let d = x as f32 + 0.5 - edge;
+            let want = if per_m > 0.0 { bright(d) } else { bright(-d) };
+            let got = view.rgb[(y * cam.width + x) as usize].x;
+            // 8192 samples splatted into ≈ 4 pixels: the standard error of a share is below 0.004.
+            assert!((got - want).abs() < 0.015, "pixel ({x}, {y}) at {d:+.2} px from the edge: {got} vs {want}");
+        }
+    }
+}

@@ -199,7 +199,7 @@ pub fn radiance(
             skip = h.prim;
         }
         // Russian roulette, never inside glass (where throughput is high and paths must get out).
-        if bounces >= 3 && stack.is_empty() {
+        if bounces >= 5 && stack.is_empty() {
             let q = beta.max_element().min(0.95);
             if !(q > 0.0) || sampler.next() >= q {
                 break;
