@@ -3,32 +3,46 @@ use glam::{Vec2, Vec3};
 use scenes::rng;
 use std::f32::consts::{PI, TAU};
 
-/// The random numbers of one camera sample: a pure function of (seed, camera, pixel, sample) and
-/// a dimension counter that advances with every number drawn, so a path's numbers never depend on
-/// which thread traced it or on what other pixels did.
+/// The random numbers of one camera sample: a padded Owen-scrambled Sobol sequence (Burley 2020,
+/// the `sobol_burley` crate). Each call ([`Sampler::next`] for 1D, [`Sampler::next2`] for 2D)
+/// takes the next draw of the path; draw k of every sample of a pixel comes from one Sobol
+/// sequence over the sample index, scrambled by a hash of (seed, camera, pixel, k), so the
+/// pixel's samples stratify each decision (the pixel offset, the light point, the BSDF
+/// direction, …) while draws and pixels stay independent of each other. A pure function of
+/// (seed, camera, pixel, sample, draw), so a path's numbers never depend on which thread traced
+/// it or on what other pixels did.
 #[derive(Debug, Clone)]
 pub struct Sampler {
+    /// Hash of (seed, camera, pixel, the sample index's bits above 16).
     base: u64,
-    dim: u64,
+    /// The sample's index in its pixel's Sobol sequences (the low 16 bits: their length is 2¹⁶).
+    index: u32,
+    draw: u64,
 }
 
 impl Sampler {
     /// The stream of sample `sample` of pixel `pixel` of the camera whose key is `camera`.
     pub fn new(seed: u64, camera: u64, pixel: u64, sample: u64) -> Self {
-        Sampler { base: rng::hash(seed, &[camera, pixel, sample]), dim: 0 }
+        // Sobol sequences hold 2¹⁶ points; a pixel's later samples use other scrambles.
+        Sampler { base: rng::hash(seed, &[camera, pixel, sample >> 16]), index: (sample & 0xffff) as u32, draw: 0 }
+    }
+    /// The scramble seed of the next draw.
+    #[inline]
+    fn next_seed(&mut self) -> u32 {
+        self.draw += 1;
+        (rng::mix64(self.base ^ self.draw.wrapping_mul(0xd6e8_feb8_6659_fd93)) >> 32) as u32
     }
     /// Next uniform number in [0, 1).
     #[inline]
     #[allow(clippy::should_implement_trait)] // a sampler never ends: not an Iterator
     pub fn next(&mut self) -> f32 {
-        self.dim += 1;
-        let h = rng::mix64(self.base ^ self.dim.wrapping_mul(0xd6e8_feb8_6659_fd93));
-        (h >> 40) as f32 * (1.0 / 16_777_216.0)
+        sobol_burley::sample(self.index, 0, self.next_seed())
     }
-    /// Next point in [0, 1)².
+    /// Next point in [0, 1)², stratified in two dimensions over a pixel's samples.
     #[inline]
     pub fn next2(&mut self) -> Vec2 {
-        Vec2::new(self.next(), self.next())
+        let [x, y, _, _] = sobol_burley::sample_4d(self.index, 0, self.next_seed());
+        Vec2::new(x, y)
     }
 }
 
@@ -89,6 +103,26 @@ mod tests {
             let (t, b) = basis(n);
             assert!(t.dot(n).abs() < 1e-5 && b.dot(n).abs() < 1e-5 && t.dot(b).abs() < 1e-5);
             assert!((t.cross(b) - n).length() < 1e-4);
+        }
+    }
+    #[test]
+    fn a_pixels_samples_stratify_each_draw() {
+        // 64 samples of one pixel: every 2D draw puts exactly one point in each cell of an 8 × 8
+        // grid, and every 1D draw one in each 1/64 interval ((0, 2)- and (0, 1)-sequences).
+        for draw in 0..4 {
+            let (mut cells, mut bins) = ([0u32; 64], [0u32; 64]);
+            for s in 0..64 {
+                let mut sampler = Sampler::new(5, 7, 123, s);
+                for _ in 0..draw {
+                    sampler.next2();
+                    sampler.next();
+                }
+                let p = sampler.next2();
+                cells[(p.y * 8.0) as usize * 8 + (p.x * 8.0) as usize] += 1;
+                bins[(sampler.next() * 64.0) as usize] += 1;
+            }
+            assert!(cells.iter().all(|&c| c == 1), "draw {draw}: 2D cells {cells:?}");
+            assert!(bins.iter().all(|&c| c == 1), "draw {draw}: 1D bins {bins:?}");
         }
     }
     #[test]
