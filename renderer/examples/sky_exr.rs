@@ -36,12 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             *px = env.eval_procedural(d).unwrap_or(Vec3::ZERO);
         }
     }
-    let tmp = format!("{out}.tmp-{}.exr", std::process::id());
-    exr::prelude::write_rgb_file(&tmp, width, height, |x, y| {
-        let p = pixels[y * width + x];
-        (p.x, p.y, p.z)
-    })?;
-    std::fs::rename(&tmp, out)?;
+    renderer::film::write_rgb_exr(std::path::Path::new(out), width as u32, height as u32, &pixels)?;
     println!("wrote {out} ({width} × {height}, lat-long, azimuth from +x towards +y, row 0 at +z)");
     Ok(())
 }

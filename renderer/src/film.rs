@@ -72,7 +72,7 @@ impl ViewBuffers {
     }
     /// Writes the linear RGB image as an f32 EXR (channels R, G, B).
     pub fn write_linear_exr(&self, path: &Path) -> Result<()> {
-        write_exr(path, self.width, self.height, &[("R", &self.rgb, 0), ("G", &self.rgb, 1), ("B", &self.rgb, 2)])
+        write_rgb_exr(path, self.width, self.height, &self.rgb)
     }
     /// Writes the normals as an f32 EXR (channels R, G, B = world x, y, z).
     pub fn write_normals(&self, path: &Path) -> Result<()> {
@@ -88,6 +88,12 @@ impl ViewBuffers {
     }
 }
 
+/// Writes `pixels` (row-major, row 0 at the top, linear RGB) as an f32 EXR (channels R, G, B),
+/// atomically.
+pub fn write_rgb_exr(path: &Path, width: u32, height: u32, pixels: &[Vec3]) -> Result<()> {
+    write_exr(path, width, height, &[("R", pixels, 0), ("G", pixels, 1), ("B", pixels, 2)])
+}
+
 fn encode_err(path: &Path, e: impl std::fmt::Display) -> RenderError {
     RenderError::Encode { path: path.into(), message: e.to_string() }
 }
@@ -98,7 +104,7 @@ fn write_png(path: &Path, bytes: &[u8], w: u32, h: u32, color: ExtendedColorType
     Ok(write_atomic(path, &buf)?)
 }
 
-fn write_exr(path: &Path, w: u32, h: u32, channels: &[(&str, &Vec<Vec3>, usize)]) -> Result<()> {
+fn write_exr(path: &Path, w: u32, h: u32, channels: &[(&str, &[Vec3], usize)]) -> Result<()> {
     use exr::prelude::*;
     let list: Vec<AnyChannel<FlatSamples>> = channels
         .iter()
