@@ -29,7 +29,7 @@ use renderer::scene::DESK_CONTACT_GAP;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [scene, out, rest @ ..] = args.as_slice() else {
-        return Err("usage: desk_texture_exr <scene.json | spec.toml | preset> <out.exr> [TEXEL_MM]".into());
+        return Err("usage: desk_texture_exr <scene.json | spec.toml | preset> <out.exr> [TEXEL_MM [SUPERSAMPLE]]".into());
     };
     let texel_mm: f32 = rest.first().map_or(Ok(0.25), |s| s.parse())?;
     if !(texel_mm > 0.0 && texel_mm <= 100.0) {
@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let y = 0.5 * sy - (j as f32 + 0.5) * dy;
         for (i, px) in row.iter_mut().enumerate() {
             let x = -0.5 * sx + (i as f32 + 0.5) * dx;
-            *px = if ss == 1 { desk.texture.eval(Vec3::new(x, y, z)) } else { rect_mean(x, y, dx, dy, ss) };
+            *px = rect_mean(x, y, dx, dy, ss);
         }
     });
     let mean = pixels.iter().fold(glam::DVec3::ZERO, |s, p| s + p.as_dvec3()) / pixels.len() as f64;
