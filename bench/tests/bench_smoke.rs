@@ -40,7 +40,7 @@ fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
     // The held-out views' clean references (4× the samples, independent random numbers) are
     // nearer to the 8-spp images of the same cameras than a 40-step NeRF's renders are.
     let views = &r["scenes"][0]["nerf_views"];
-    assert!(views["device"].as_str().unwrap().starts_with("wgpu on "), "trained on {}", views["device"]);
+    assert!(views["device"].as_str().unwrap().starts_with("cpu"), "the smoke config names the CPU trainer, not {}", views["device"]);
     let (psnr, noise) = (views["psnr_reference_db"].as_f64().unwrap(), views["noise_psnr_db"].as_f64().unwrap());
     assert!(psnr.is_finite() && noise > psnr, "NeRF {psnr} dB vs the images' own noise {noise} dB against the references");
 
@@ -60,6 +60,34 @@ fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(read(&merged.join("results.json"))["summary"]["rows"], r["summary"]["rows"]);
     std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn the_wgpu_backend_runs_the_benchmarks_nerf_stage_end_to_end() {
+    // The benchmark's GPU path (training, held-out renders, the cloud) on whatever Vulkan adapter
+    // there is (lavapipe in CI, which the test command installs), on a network small enough for
+    // lavapipe and a few steps: the figures are the CPU smoke run's business, this checks the path.
+    let base = tmp("wgpu");
+    std::fs::create_dir_all(&base).unwrap();
+    let config = base.join("wgpu.toml");
+    std::fs::write(
+        &config,
+        "name = \"wgpu\"\nmethods = [\"nerf\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [7]\n\
+         [render]\nviews = 6\nwidth = 48\nheight = 36\nspp = 4\nreference_spp = 8\n\
+         [nerf]\nsteps = 3\nbackend = \"wgpu\"\nholdout_every = 3\nresolution = 48\n\
+         [nerf.model]\ndensity_hidden = 16\ncolor_hidden = 16\ntarget_samples_per_step = 4096\n\
+         [nerf.model.encoding]\nlevels = 4\nlog2_table_size = 14\n",
+    )
+    .unwrap();
+    let out = base.join("run");
+    let r = common::bench_run(&config, &out);
+    let views = &r["scenes"][0]["nerf_views"];
+    assert!(views["device"].as_str().unwrap().starts_with("wgpu on "), "trained on {}", views["device"]);
+    assert!(views["psnr_reference_db"].as_f64().unwrap().is_finite(), "{views}");
+    let train = read(&out.join("scenes/tiny-7/nerf/train/train.json"));
+    assert_eq!(train["steps"], 3, "{train}");
+    assert!(out.join("scenes/tiny-7/nerf/cloud.ply").is_file(), "the stage wrote no cloud");
+    std::fs::remove_dir_all(&base).ok();
 }
 
 /// A minimal, fast config: the truth method only, on the tiny scene.

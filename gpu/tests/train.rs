@@ -30,10 +30,11 @@ fn a_gpu_run_reaches_the_held_out_psnr_of_cpu_runs() {
     let data = Dataset::load(&path, LoadOptions::default()).unwrap();
     let (train, held_out) = data.split(7);
     // The benchmark's learned background, on a network small enough for lavapipe (4 levels,
-    // 16-wide layers, 2¹² samples a step), long enough that runs converge: over CPU seeds 7-11
-    // the held-out PSNR spreads over 24.2-24.9 dB (at 400 steps of `small_config` it spread over
-    // 20.1-24.2 dB).
-    const STEPS: u64 = 1200;
+    // 16-wide layers, 2¹² samples a step). Over CPU seeds 7-11 the held-out PSNR spreads over
+    // 19.4-22.3 dB at 600 steps (24.6-24.9 dB over seeds 7-9 at 1200 steps, but on lavapipe
+    // those take 6 minutes of CI, at 0.3 s a step against the CPU's 6 ms): a GPU run that does
+    // not learn (about 12 dB) or learns the wrong field still fails.
+    const STEPS: u64 = 600;
     let config = |seed| NerfConfig {
         background: BackgroundMode::Learned,
         encoding: HashEncodingConfig { levels: 4, log2_table_size: 14, features: 2, n_min: 8, n_max: 256 },
@@ -45,7 +46,7 @@ fn a_gpu_run_reaches_the_held_out_psnr_of_cpu_runs() {
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
 
     let t = std::time::Instant::now();
-    let cpu: Vec<f32> = [7, 8, 9]
+    let cpu: Vec<f32> = [7, 8, 9, 10, 11]
         .map(|seed| {
             let mut cpu = Trainer::new(config(seed), &data, train.clone()).unwrap();
             for _ in 0..STEPS {
@@ -54,7 +55,7 @@ fn a_gpu_run_reaches_the_held_out_psnr_of_cpu_runs() {
             mean(&held_out_psnr(&cpu, &data, &held_out))
         })
         .to_vec();
-    let cpu_s = t.elapsed().as_secs_f64() / 3.0;
+    let cpu_s = t.elapsed().as_secs_f64() / 5.0;
 
     let t = std::time::Instant::now();
     let mut gpu = GpuTrainer::on(ctx, Trainer::new(config(7), &data, train).unwrap(), &data).unwrap();
@@ -68,7 +69,7 @@ fn a_gpu_run_reaches_the_held_out_psnr_of_cpu_runs() {
     assert_eq!(trained.step, STEPS);
     let got = mean(&held_out_psnr(&trained, &data, &held_out));
     eprintln!(
-        "{STEPS} steps: CPU seeds 7-9 {cpu:?} dB ({cpu_s:.1} s each); {device}: {got:.2} dB ({gpu_s:.1} s, {samples} samples)"
+        "{STEPS} steps: CPU seeds 7-11 {cpu:?} dB ({cpu_s:.1} s each); {device}: {got:.2} dB ({gpu_s:.1} s, {samples} samples)"
     );
     // Within 0.5 dB of the CPU's own spread over seeds (the GPU draws other rays; see trainer.rs).
     let (lo, hi) = cpu.iter().fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
