@@ -40,7 +40,11 @@ fn the_smoke_config_runs_every_method_and_its_figures_are_physically_sane() {
     // The held-out views' clean references (4× the samples, independent random numbers) are
     // nearer to the 8-spp images of the same cameras than a 40-step NeRF's renders are.
     let views = &r["scenes"][0]["nerf_views"];
-    assert!(views["device"].as_str().unwrap().starts_with("cpu"), "the smoke config names the CPU trainer, not {}", views["device"]);
+    assert!(
+        views["device"].as_str().unwrap().starts_with("cpu"),
+        "the smoke config names the CPU trainer, not {}",
+        views["device"]
+    );
     let (psnr, noise) = (views["psnr_reference_db"].as_f64().unwrap(), views["noise_psnr_db"].as_f64().unwrap());
     assert!(psnr.is_finite() && noise > psnr, "NeRF {psnr} dB vs the images' own noise {noise} dB against the references");
 
