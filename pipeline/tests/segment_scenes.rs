@@ -131,6 +131,26 @@ fn mug_pose_with_thirty_percent_of_the_body_removed() {
     }
 }
 
+/// A glass whose cloud has a 16 mm gap through its axis (a NeRF's glass often shows only two
+/// arcs of its wall) grows as two halves whose centroids lie far apart; they stand on one ring,
+/// so they are merged, and its neighbour 10 cm away is not.
+#[test]
+fn a_glass_split_into_two_halves_is_one_segment_and_its_neighbour_another() {
+    let mut spec = SceneSpec::load("tiny").unwrap();
+    spec.objects = vec![object_spec("cylindrical_cup", [-0.05, 0.0], 0.0), object_spec("cylindrical_cup", [0.05, 0.0], 0.0)];
+    let scene = spec.resolve().unwrap();
+    let split = scene.objects[0].id;
+    let gap = |o: &scenes::SceneObject, p: Vec3, _n: Vec3| o.id != split || p.x.abs() > 0.008;
+    let cfg = SynthConfig { desk_half: Vec2::new(0.2, 0.15), ..Default::default() };
+    let synth = synthesize(&scene, &cfg, &gap);
+    let seg = segment_scene(&synth.cloud, &SegmentConfig::default()).unwrap();
+    let ious = iou_per_object(&scene, &synth, &seg);
+    for (obj, (_, s, iou)) in scene.objects.iter().zip(&ious) {
+        assert!(s.is_some() && *iou >= 0.9, "{}: IoU {iou}", obj.name);
+    }
+    assert_eq!(seg.segments.len(), 2, "segments {:?}", seg.segments.iter().map(|s| s.features.points).collect::<Vec<_>>());
+}
+
 #[test]
 fn bad_inputs_give_typed_results() {
     let cfg = SegmentConfig::default();

@@ -52,6 +52,13 @@ pub struct PoseConfig {
     /// Smallest relative amplitude of the contour's n-fold harmonic for a polygon
     /// (default 0.008).
     pub polygon_min_amplitude: f32,
+    /// … and the harmonic must stand this many noise amplitudes above the contour's residual
+    /// (default 3.7): with N sectors whose radii scatter by σ about the fitted harmonic, noise
+    /// alone gives each harmonic a Rayleigh amplitude of scale σ·√(2/N), so 3.7 keeps the chance
+    /// that any of the `max_sides − 1` harmonics tried passes by noise under 1 % (for independent
+    /// sectors). A noisy circle (a NeRF footprint) stays revolute; a polygon's harmonic is many
+    /// times its residual.
+    pub polygon_significance: f32,
     /// Largest ring-fit RMS relative to the radius for a revolute or key-region class
     /// (default 0.06); worse fits are irregular.
     pub ring_max_relative_rms: f32,
@@ -69,6 +76,7 @@ impl Default for PoseConfig {
             height_trim: 0.002,
             max_sides: 12,
             polygon_min_amplitude: 0.008,
+            polygon_significance: 3.7,
             ring_max_relative_rms: 0.06,
         }
     }
@@ -249,10 +257,21 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
 /// the updated centre until it settles.
 fn fit_ring(segment: &Segment, bins: usize, config: &PoseConfig) -> Result<Circle> {
     let fp = &segment.footprint;
-    let no_ring = || PipelineError::TooFewPoints { what: format!("ring fit of segment {}", segment.id), have: fp.len(), need: 3 };
-    let mut ring = fit_kasa(fp).ok_or_else(no_ring)?;
+    fit_footprint_ring(fp, bins, config.contour_quantile).ok_or_else(|| PipelineError::TooFewPoints {
+        what: format!("ring fit of segment {}", segment.id),
+        have: fp.len(),
+        need: 3,
+    })
+}
+
+/// The ring of a footprint (desk frame, m), as described in the module's "Ring fit": a robust
+/// circle through its outer contour in `bins` sectors (radius quantile `quantile`), resampled
+/// about each new centre; `None` for fewer than three points or collinear points. `inliers`
+/// counts the contour's sectors that the fit kept.
+pub(crate) fn fit_footprint_ring(fp: &[Vec2], bins: usize, quantile: f32) -> Option<Circle> {
+    let mut ring = fit_kasa(fp)?;
     for _ in 0..4 {
-        let samples = contour(fp, ring.centre, bins, config.contour_quantile);
+        let samples = contour(fp, ring.centre, bins, quantile);
         let pts: Vec<Vec2> = samples.iter().map(|s| s.1).collect();
         let Some((c, _)) = fit_robust(&pts, 3.0, 0.0005, 6) else { break };
         let moved = c.centre.distance(ring.centre);
@@ -261,7 +280,7 @@ fn fit_ring(segment: &Segment, bins: usize, config: &PoseConfig) -> Result<Circl
             break;
         }
     }
-    Ok(ring)
+    Some(ring)
 }
 
 /// The symmetry class, yaw, yaw period and key-region point count of a footprint about its ring.
@@ -274,14 +293,14 @@ fn classify(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> (Sy
         let pts: Vec<Vec2> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, p)| *p - ring.centre).collect();
         (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
     } else if big.len() != 1 {
+        let polygonal =
+            |h: &Harmonic| h.amplitude >= config.polygon_min_amplitude && h.amplitude >= config.polygon_significance * h.noise;
         match strongest_harmonic(fp, ring, bins, config) {
-            Some((amp, n, phase)) if n >= 3 && amp >= config.polygon_min_amplitude => {
-                let period = TAU / n as f32;
-                (SymmetryClass::Prismatic { sides: n }, Some(wrap(phase, period)), period, 0)
+            Some(h) if h.sides >= 3 && polygonal(&h) => {
+                let period = TAU / h.sides as f32;
+                (SymmetryClass::Prismatic { sides: h.sides }, Some(wrap(h.phase, period)), period, 0)
             }
-            Some((amp, _, _)) if amp < config.polygon_min_amplitude && ring_ok && big.is_empty() => {
-                (SymmetryClass::Revolute, None, 0.0, 0)
-            }
+            Some(h) if !polygonal(&h) && ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
             None if ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
             _ => (SymmetryClass::Irregular, None, 0.0, 0),
         }
@@ -355,28 +374,56 @@ fn key_region_yaw(pts: &[Vec2]) -> f32 {
     wrap(dir.y.atan2(dir.x), TAU)
 }
 
-/// Polygon test on the contour's radius profile: the strongest n-fold harmonic as (relative
-/// amplitude, n, phase), or `None` when the contour covers under half the sectors.
-fn strongest_harmonic(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> Option<(f32, u32, f32)> {
+/// The strongest harmonic of a contour's radius profile (amplitudes relative to the mean radius).
+#[derive(Debug, Clone, Copy)]
+struct Harmonic {
+    /// Amplitude of the n-fold term.
+    amplitude: f32,
+    /// n.
+    sides: u32,
+    /// Phase: the angle of a maximum of the n-fold term, radians.
+    phase: f32,
+    /// Scale σ·√(2/N) of the amplitude that noise alone would give a harmonic, from the RMS σ of
+    /// the profile about its mean and this harmonic over its N sectors.
+    noise: f32,
+}
+
+/// Polygon test on the contour's radius profile: the strongest n-fold harmonic (n = 2 ..=
+/// `max_sides`), or `None` when the contour covers under half the sectors.
+fn strongest_harmonic(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> Option<Harmonic> {
     let profile = contour(fp, ring.centre, bins, config.contour_quantile);
-    let mut best: Option<(f32, u32, f32)> = None;
-    if profile.len() >= bins / 2 {
-        let mean_r = profile.iter().map(|s| s.2).sum::<f32>() / profile.len() as f32;
-        // n = 2 is included so that an elongated footprint (a box) is not taken for a polygon.
-        for n in 2..=config.max_sides.max(3) {
-            let (mut c, mut s) = (0.0f32, 0.0f32);
-            for (b, _, r) in &profile {
-                let th = (*b as f32 + 0.5) / bins as f32 * TAU;
-                c += (r - mean_r) * (n as f32 * th).cos();
-                s += (r - mean_r) * (n as f32 * th).sin();
-            }
-            let amp = 2.0 * (c * c + s * s).sqrt() / profile.len() as f32 / mean_r;
-            if best.is_none_or(|(a, _, _)| amp > a) {
-                best = Some((amp, n, s.atan2(c) / n as f32));
-            }
+    if profile.len() < bins / 2 {
+        return None;
+    }
+    let angle = |b: usize| (b as f32 + 0.5) / bins as f32 * TAU;
+    let n_sectors = profile.len() as f32;
+    let mean_r = profile.iter().map(|s| s.2).sum::<f32>() / n_sectors;
+    // n = 2 is included so that an elongated footprint (a box) is not taken for a polygon.
+    let mut best: Option<(f32, u32, f32, f32)> = None;
+    for n in 2..=config.max_sides.max(3) {
+        let (mut c, mut s) = (0.0f32, 0.0f32);
+        for (b, _, r) in &profile {
+            let th = n as f32 * angle(*b);
+            c += (r - mean_r) * th.cos();
+            s += (r - mean_r) * th.sin();
+        }
+        let (c, s) = (2.0 * c / n_sectors, 2.0 * s / n_sectors);
+        let amp = (c * c + s * s).sqrt() / mean_r;
+        if best.is_none_or(|(a, ..)| amp > a) {
+            best = Some((amp, n, c, s));
         }
     }
-    best
+    let (amplitude, sides, c, s) = best?;
+    let residual = profile
+        .iter()
+        .map(|(b, _, r)| {
+            let th = sides as f32 * angle(*b);
+            (r - mean_r - c * th.cos() - s * th.sin()).powi(2)
+        })
+        .sum::<f32>()
+        / n_sectors;
+    let noise = residual.sqrt() / mean_r * (2.0 / n_sectors).sqrt();
+    Some(Harmonic { amplitude, sides, phase: s.atan2(c) / sides as f32, noise })
 }
 
 /// Height d_max, trimmed of the highest stray points; an error when it is not above the desk.
@@ -418,5 +465,45 @@ mod tests {
             assert_eq!(back, *c);
         }
         assert!("teapot".parse::<ClassKind>().unwrap_err().contains("key_region"));
+    }
+
+    /// A footprint of `n` points on a wall 2 mm thick whose outer radius at angle θ is `outer(θ)`
+    /// (desk frame, m), each point moved radially by Gaussian noise of `sigma`.
+    fn noisy_footprint(seed: u64, n: u64, sigma: f32, outer: impl Fn(f32) -> f32) -> Vec<Vec2> {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..n)
+            .map(|i| {
+                let th = TAU * u(i, 0);
+                let gauss = (-2.0 * u(i, 1).max(1e-7).ln()).sqrt() * (TAU * u(i, 2)).cos();
+                Vec2::from_angle(th) * (outer(th) - 0.002 * u(i, 3) + sigma * gauss)
+            })
+            .collect()
+    }
+
+    /// Noise alone must not make a circle a polygon: on footprints whose points scatter by 1 mm
+    /// about a 30 mm circle (a NeRF's can: ring RMS 0.7 mm on 31 mm), the amplitude floor alone
+    /// (`polygon_significance` 0) calls most of them prismatic; with the significance test at
+    /// most one in twenty is (1 % expected). A hexagon under the same noise stays a hexagon.
+    #[test]
+    fn noisy_circles_stay_revolute_and_noisy_hexagons_prismatic() {
+        let config = PoseConfig::default();
+        let floor_only = PoseConfig { polygon_significance: 0.0, ..config.clone() };
+        let radius = 0.03;
+        let ring = Circle { centre: Vec2::ZERO, radius, rms: 0.001, inliers: 90 };
+        let class = |fp: &[Vec2], c: &PoseConfig| classify(fp, &ring, c.angular_bins, c).0;
+        let hexagon = |th: f32| {
+            let sector = TAU / 6.0;
+            radius * (sector / 2.0).cos() / (th.rem_euclid(sector) - sector / 2.0).cos()
+        };
+        let (mut prismatic_new, mut prismatic_old) = (0, 0);
+        for seed in 0..20 {
+            let circle = noisy_footprint(seed, 270, 0.001, |_| radius);
+            prismatic_new += matches!(class(&circle, &config), SymmetryClass::Prismatic { .. }) as usize;
+            prismatic_old += matches!(class(&circle, &floor_only), SymmetryClass::Prismatic { .. }) as usize;
+            let hex = noisy_footprint(seed, 270, 0.001, hexagon);
+            assert_eq!(class(&hex, &config), SymmetryClass::Prismatic { sides: 6 }, "seed {seed}");
+        }
+        assert!(prismatic_new <= 1, "{prismatic_new} of 20 noisy circles called prismatic");
+        assert!(prismatic_old >= 10, "the amplitude floor alone called only {prismatic_old} of 20 prismatic");
     }
 }

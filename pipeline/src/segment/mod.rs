@@ -433,20 +433,40 @@ fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) 
     segments
 }
 
-/// Merges objects whose footprints share their centre: the centroid of one lies within half the
-/// smaller footprint radius of the other's and the radii differ by at most 2× (two objects cannot
-/// stand in one place; a noisy cloud splits a glass into its walls or halves, which are
-/// concentric). `footprint` is indexed by the objects' members (desk frame, m).
+/// Merges objects that must be one (two objects cannot stand in one place; a noisy cloud splits
+/// a glass into its walls or halves), by either of two tests on their footprints (desk frame, m;
+/// `footprint` is indexed by the objects' members):
+/// - concentric: the centroid of one lies within half the smaller footprint radius of the
+///   other's and the radii differ by at most 2×;
+/// - one ring: the union's ring ([`crate::pose`]'s contour fit, `RING_SECTORS` sectors) keeps at
+///   least 3/4 of the sectors with an RMS of at most 10 % of its radius, and at least 80 % of each
+///   object's points lie inside it (its radius plus 3 RMS, at least 6 mm). Two halves of a
+///   glass's wall, each an arc of the same circle, pass; two neighbours make a waisted contour,
+///   and a blob of haze beside an object lies outside its ring. Objects of under 20 points are
+///   left to the concentric test (the size filter drops them later). On the default scene's
+///   NeRF cloud (def18) the halves of the cylindrical cup fit one ring at 7-10 % and every pair
+///   of neighbours at 13 % or worse (or fails the sector or inside tests).
 fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
+    const RING_SECTORS: usize = 90;
     let circle = |members: &[usize]| {
         let c = members.iter().map(|&i| footprint[i]).sum::<Vec2>() / members.len().max(1) as f32;
         (c, members.iter().map(|&i| footprint[i].distance(c)).fold(0.0, f32::max))
+    };
+    let one_ring = |a: &[usize], b: &[usize]| {
+        let union: Vec<Vec2> = a.iter().chain(b).map(|&i| footprint[i]).collect();
+        let Some(ring) = crate::pose::fit_footprint_ring(&union, RING_SECTORS, 0.9) else { return false };
+        let reach = ring.radius + (3.0 * ring.rms).max(0.006);
+        let inside =
+            |m: &[usize]| m.iter().filter(|&&i| footprint[i].distance(ring.centre) <= reach).count() as f32 / m.len() as f32;
+        ring.inliers * 4 >= RING_SECTORS * 3 && ring.rms <= 0.1 * ring.radius && inside(a) >= 0.8 && inside(b) >= 0.8
     };
     loop {
         let circles: Vec<(Vec2, f32)> = objects.iter().map(|m| circle(m)).collect();
         let pair = (0..objects.len()).flat_map(|a| (a + 1..objects.len()).map(move |b| (a, b))).find(|&(a, b)| {
             let ((ca, ra), (cb, rb)) = (circles[a], circles[b]);
-            ca.distance(cb) < 0.5 * ra.min(rb) && ra.max(rb) <= 2.0 * ra.min(rb)
+            let d = ca.distance(cb);
+            (d < 0.5 * ra.min(rb) && ra.max(rb) <= 2.0 * ra.min(rb))
+                || (d < ra + rb && objects[a].len().min(objects[b].len()) >= 20 && one_ring(&objects[a], &objects[b]))
         });
         let Some((a, b)) = pair else { break };
         let moved = objects.swap_remove(b);
