@@ -43,8 +43,15 @@ pub struct PoseConfig {
     /// A protrusion is a key region when it holds at least this fraction of the segment's
     /// points (default 0.01) …
     pub protrusion_min_fraction: f32,
-    /// … and at least this many points (default 15).
+    /// … and at least this many points (default 15) …
     pub protrusion_min_points: usize,
+    /// … and when its points' heights, from their 10th to their 90th percentile, span at least
+    /// this fraction of `d_max` (default 0.15). A handle joins the body at two points
+    /// `handle_span` apart (35–80 mm on the sampled mugs: at least 0.22 of their height over the
+    /// 10–90 % range); a layer of haze at one height is no handle (on the default scene's NeRF
+    /// cloud, a floater between two cups spans 0.06 of the prismatic cup's height, the mug's
+    /// handle 0.42 of the mug's).
+    pub key_region_min_height_fraction: f32,
     /// Fraction of the highest points ignored by `d_max` (stray points; default 0.002).
     pub height_trim: f32,
     /// Largest polygon side count tried for prismatic cups (default 12).
@@ -60,7 +67,9 @@ pub struct PoseConfig {
     /// times its residual.
     pub polygon_significance: f32,
     /// Largest ring-fit RMS relative to the radius for a revolute or key-region class
-    /// (default 0.06); worse fits are irregular.
+    /// (default 0.1); worse fits are irregular. A true cloud's rings fit within 1–2 %; a NeRF's
+    /// glass walls scatter more (the default scene, def19: the mug 7.7 %, the prismatic cup
+    /// 8.1 %, the cylindrical cup 9.8 %); at 0.06 the mug was never a key region.
     pub ring_max_relative_rms: f32,
 }
 
@@ -73,11 +82,12 @@ impl Default for PoseConfig {
             protrusion_margin: 0.006,
             protrusion_min_fraction: 0.01,
             protrusion_min_points: 15,
+            key_region_min_height_fraction: 0.15,
             height_trim: 0.002,
             max_sides: 12,
             polygon_min_amplitude: 0.008,
             polygon_significance: 3.7,
-            ring_max_relative_rms: 0.06,
+            ring_max_relative_rms: 0.1,
         }
     }
 }
@@ -232,8 +242,8 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
     }
     let bins = config.angular_bins.max(12);
     let ring = fit_ring(segment, bins, config)?;
-    let (class, yaw, period, protrusion_points) = classify(fp, &ring, bins, config);
     let height = trimmed_height(segment, config)?;
+    let (class, yaw, period, protrusion_points) = classify(fp, &segment.heights, height, &ring, bins, config);
     let position = plane.from_footprint(ring.centre);
     let desk_rot = plane.cloud_from_desk.rotation;
     let rotation = (desk_rot * Quat::from_rotation_z(yaw.unwrap_or(0.0))).normalize();
@@ -283,14 +293,29 @@ pub(crate) fn fit_footprint_ring(fp: &[Vec2], bins: usize, quantile: f32) -> Opt
     Some(ring)
 }
 
-/// The symmetry class, yaw, yaw period and key-region point count of a footprint about its ring.
-fn classify(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> (SymmetryClass, Option<f32>, f32, usize) {
+/// The symmetry class, yaw, yaw period and key-region point count of a footprint (with each
+/// point's height above the desk, m, and the object's height `d_max`) about its ring.
+fn classify(
+    fp: &[Vec2],
+    heights: &[f32],
+    d_max: f32,
+    ring: &Circle,
+    bins: usize,
+    config: &PoseConfig,
+) -> (SymmetryClass, Option<f32>, f32, usize) {
     let (protrusion, cluster_of, clusters) = protrusion_clusters(fp, ring, bins, config);
     let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
     let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
     let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
     if ring_ok && big.len() == 1 {
-        let pts: Vec<Vec2> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, p)| *p - ring.centre).collect();
+        let members: Vec<usize> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, i)| *i).collect();
+        let mut hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
+        hs.sort_by(f32::total_cmp);
+        let quantile = |q: f32| hs[((hs.len() - 1) as f32 * q).round() as usize];
+        if quantile(0.9) - quantile(0.1) < config.key_region_min_height_fraction * d_max {
+            return (SymmetryClass::Irregular, None, 0.0, 0);
+        }
+        let pts: Vec<Vec2> = members.iter().map(|&i| fp[i] - ring.centre).collect();
         (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
     } else if big.len() != 1 {
         let polygonal =
@@ -309,21 +334,23 @@ fn classify(fp: &[Vec2], ring: &Circle, bins: usize, config: &PoseConfig) -> (Sy
     }
 }
 
-/// The footprint points outside the ring (with their sector), each sector's cluster (runs of
-/// occupied sectors on the circle; `usize::MAX` where none) and each cluster's point count.
+/// The footprint points outside the ring (as (sector, index into `fp`)), each sector's cluster
+/// (runs of occupied sectors on the circle; `usize::MAX` where none) and each cluster's point
+/// count.
 fn protrusion_clusters(
     fp: &[Vec2],
     ring: &Circle,
     bins: usize,
     config: &PoseConfig,
-) -> (Vec<(usize, Vec2)>, Vec<usize>, Vec<usize>) {
+) -> (Vec<(usize, usize)>, Vec<usize>, Vec<usize>) {
     let margin = config.protrusion_margin.max(3.0 * ring.rms);
-    let protrusion: Vec<(usize, Vec2)> = fp
+    let protrusion: Vec<(usize, usize)> = fp
         .iter()
-        .filter(|p| p.distance(ring.centre) > ring.radius + margin)
-        .map(|p| {
+        .enumerate()
+        .filter(|(_, p)| p.distance(ring.centre) > ring.radius + margin)
+        .map(|(i, p)| {
             let d = *p - ring.centre;
-            (((wrap(d.y.atan2(d.x), TAU) / TAU * bins as f32) as usize).min(bins - 1), *p)
+            (((wrap(d.y.atan2(d.x), TAU) / TAU * bins as f32) as usize).min(bins - 1), i)
         })
         .collect();
     let mut hist = vec![0usize; bins];
@@ -490,7 +517,7 @@ mod tests {
         let floor_only = PoseConfig { polygon_significance: 0.0, ..config.clone() };
         let radius = 0.03;
         let ring = Circle { centre: Vec2::ZERO, radius, rms: 0.001, inliers: 90 };
-        let class = |fp: &[Vec2], c: &PoseConfig| classify(fp, &ring, c.angular_bins, c).0;
+        let class = |fp: &[Vec2], c: &PoseConfig| classify(fp, &vec![0.05; fp.len()], 0.1, &ring, c.angular_bins, c).0;
         let hexagon = |th: f32| {
             let sector = TAU / 6.0;
             radius * (sector / 2.0).cos() / (th.rem_euclid(sector) - sector / 2.0).cos()
@@ -505,5 +532,26 @@ mod tests {
         }
         assert!(prismatic_new <= 1, "{prismatic_new} of 20 noisy circles called prismatic");
         assert!(prismatic_old >= 10, "the amplitude floor alone called only {prismatic_old} of 20 prismatic");
+    }
+
+    /// A protrusion of 80 points 10–25 mm beyond a 30 mm ring is a handle when its points span
+    /// the height of one (30–70 mm of a 100 mm object), and not when they lie in one layer
+    /// (40–43 mm: a NeRF floater), whose segment is then irregular.
+    #[test]
+    fn a_key_region_must_span_a_handles_height() {
+        let config = PoseConfig::default();
+        let ring = Circle { centre: Vec2::ZERO, radius: 0.03, rms: 0.001, inliers: 90 };
+        let u = |i: u64, d: u64| scenes::rng::uniform(3, &[i, d]);
+        let mut fp = noisy_footprint(1, 900, 0.0005, |_| 0.03);
+        let body = fp.len();
+        fp.extend((0..80).map(|i| Vec2::from_angle(1.0 + 0.2 * (u(i, 0) - 0.5)) * (0.04 + 0.015 * u(i, 1))));
+        let heights = |lo: f32, hi: f32| -> Vec<f32> {
+            (0..fp.len()).map(|i| if i < body { 0.1 * u(i as u64, 2) } else { lo + (hi - lo) * u(i as u64, 3) }).collect()
+        };
+        let (class, yaw, _, points) = classify(&fp, &heights(0.03, 0.07), 0.1, &ring, 90, &config);
+        assert_eq!((class, points), (SymmetryClass::KeyRegion, 80));
+        assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
+        let (class, yaw, _, _) = classify(&fp, &heights(0.04, 0.043), 0.1, &ring, 90, &config);
+        assert_eq!((class, yaw), (SymmetryClass::Irregular, None));
     }
 }
