@@ -317,7 +317,7 @@ mod tests {
         let p = ObjectPose {
             segment: 0,
             class: pipeline::pose::SymmetryClass::KeyRegion,
-            ring: pipeline::pose::circle::Circle { centre: glam::Vec2::ZERO, radius: 0.04, rms: 0.0, inliers: 0 },
+            ring: pipeline::circle::Circle { centre: glam::Vec2::ZERO, radius: 0.04, rms: 0.0, inliers: 0 },
             position: Vec3::new(t.x + 0.003, t.y - 0.004, 0.0),
             up: Vec3::Z,
             height: mug.shape.height() + 0.002,

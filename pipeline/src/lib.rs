@@ -1,6 +1,7 @@
 //! The paper's method, seeing only what a robot would see (never ground truth): `nn` (dense
 //! layers, hash encoding, Adam), `nerf`, `cloud` (point sets, kNN, normals, PLY), `segment`,
 //! `pose`, `complete`, `grasp`.
+pub mod circle;
 pub mod cloud;
 pub mod colmap;
 pub mod complete;

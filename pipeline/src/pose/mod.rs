@@ -15,14 +15,12 @@
 //! # Ring fit
 //! The footprint's outer contour is sampled in `angular_bins` sectors around a provisional
 //! centre (the `contour_quantile` of the radii in each sector, which ignores stray points and
-//! the inner wall); a robust circle ([`circle::fit_robust`]: Kåsa, geometric refinement,
+//! the inner wall); a robust circle ([`crate::circle::fit_robust`]: Kåsa, geometric refinement,
 //! rejection beyond 3 σ) is fitted to the contour, and the sampling repeats around the new
 //! centre. Sectors holding a protrusion are rejected by the fit, so a handle does not bias it.
-pub mod circle;
-
+use crate::circle::{Circle, contour, fit_footprint_ring};
 use crate::error::{PipelineError, Result};
 use crate::segment::{DeskPlane, Segment};
-use circle::{Circle, fit_kasa, fit_robust};
 use glam::{Quat, Vec2, Vec3};
 use scenes::Pose;
 use serde::Serialize;
@@ -213,26 +211,6 @@ fn wrap(a: f32, period: f32) -> f32 {
     if w >= period { 0.0 } else { w }
 }
 
-/// Contour samples: per sector around `centre`, the point at the `q` quantile of radius.
-fn contour(points: &[Vec2], centre: Vec2, bins: usize, q: f32) -> Vec<(usize, Vec2, f32)> {
-    let mut sectors: Vec<Vec<(f32, Vec2)>> = vec![Vec::new(); bins];
-    for p in points {
-        let d = *p - centre;
-        let b = ((wrap(d.y.atan2(d.x), TAU) / TAU * bins as f32) as usize).min(bins - 1);
-        sectors[b].push((d.length(), *p));
-    }
-    sectors
-        .into_iter()
-        .enumerate()
-        .filter(|(_, s)| s.len() >= 2)
-        .map(|(b, mut s)| {
-            s.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let (r, p) = s[((s.len() - 1) as f32 * q).round() as usize];
-            (b, p, r)
-        })
-        .collect()
-}
-
 /// Estimates the pose of `segment` standing on `plane`.
 pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) -> Result<ObjectPose> {
     let fp = &segment.footprint;
@@ -272,25 +250,6 @@ fn fit_ring(segment: &Segment, bins: usize, config: &PoseConfig) -> Result<Circl
         have: fp.len(),
         need: 3,
     })
-}
-
-/// The ring of a footprint (desk frame, m), as described in the module's "Ring fit": a robust
-/// circle through its outer contour in `bins` sectors (radius quantile `quantile`), resampled
-/// about each new centre; `None` for fewer than three points or collinear points. `inliers`
-/// counts the contour's sectors that the fit kept.
-pub(crate) fn fit_footprint_ring(fp: &[Vec2], bins: usize, quantile: f32) -> Option<Circle> {
-    let mut ring = fit_kasa(fp)?;
-    for _ in 0..4 {
-        let samples = contour(fp, ring.centre, bins, quantile);
-        let pts: Vec<Vec2> = samples.iter().map(|s| s.1).collect();
-        let Some((c, _)) = fit_robust(&pts, 3.0, 0.0005, 6) else { break };
-        let moved = c.centre.distance(ring.centre);
-        ring = c;
-        if moved < 1e-5 {
-            break;
-        }
-    }
-    Some(ring)
 }
 
 /// The symmetry class, yaw, yaw period and key-region point count of a footprint (with each

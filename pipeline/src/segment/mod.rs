@@ -438,7 +438,7 @@ fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) 
 /// `footprint` is indexed by the objects' members):
 /// - concentric: the centroid of one lies within half the smaller footprint radius of the
 ///   other's and the radii differ by at most 2×;
-/// - one ring: the union's ring ([`crate::pose`]'s contour fit, `RING_SECTORS` sectors) keeps at
+/// - one ring: the union's ring ([`crate::circle::fit_footprint_ring`], the pose stage's fit, `RING_SECTORS` sectors) keeps at
 ///   least 3/4 of the sectors with an RMS of at most 10 % of its radius, and at least 80 % of each
 ///   object's points lie inside it (its radius plus 3 RMS, at least 6 mm). Two halves of a
 ///   glass's wall, each an arc of the same circle, pass; two neighbours make a waisted contour,
@@ -454,7 +454,7 @@ fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
     };
     let one_ring = |a: &[usize], b: &[usize]| {
         let union: Vec<Vec2> = a.iter().chain(b).map(|&i| footprint[i]).collect();
-        let Some(ring) = crate::pose::fit_footprint_ring(&union, RING_SECTORS, 0.9) else { return false };
+        let Some(ring) = crate::circle::fit_footprint_ring(&union, RING_SECTORS, 0.9) else { return false };
         let reach = ring.radius + (3.0 * ring.rms).max(0.006);
         let inside =
             |m: &[usize]| m.iter().filter(|&&i| footprint[i].distance(ring.centre) <= reach).count() as f32 / m.len() as f32;

@@ -1,9 +1,11 @@
 //! Circle fits to 2-D points (desk frame, m): the algebraic fit of Kåsa (1976), then the
 //! geometric (orthogonal-distance) fit by Gauss–Newton, with iterative rejection of points
 //! whose residual exceeds `k` robust standard deviations (1.4826 × the median absolute
-//! residual).
+//! residual). On top of them, the ring of an object's footprint ([`fit_footprint_ring`], through
+//! its outer [`contour`]), shared by the segmentation's merge and the pose estimation.
 use glam::{DVec2, Vec2};
 use nalgebra::{Matrix3, Vector3};
+use std::f32::consts::TAU;
 
 /// A fitted circle.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -113,6 +115,47 @@ pub fn fit_robust(points: &[Vec2], k: f32, floor: f32, rounds: usize) -> Option<
         }
     }
     Some((circle, mask))
+}
+
+/// Contour samples of a footprint: per sector of `bins` around `centre`, the point at the `q`
+/// quantile of radius, as (sector, point, radius); sectors with fewer than two points are left
+/// out.
+pub fn contour(points: &[Vec2], centre: Vec2, bins: usize, q: f32) -> Vec<(usize, Vec2, f32)> {
+    let mut sectors: Vec<Vec<(f32, Vec2)>> = vec![Vec::new(); bins];
+    for p in points {
+        let d = *p - centre;
+        let b = ((d.y.atan2(d.x).rem_euclid(TAU) / TAU * bins as f32) as usize).min(bins - 1);
+        sectors[b].push((d.length(), *p));
+    }
+    sectors
+        .into_iter()
+        .enumerate()
+        .filter(|(_, s)| s.len() >= 2)
+        .map(|(b, mut s)| {
+            s.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (r, p) = s[((s.len() - 1) as f32 * q).round() as usize];
+            (b, p, r)
+        })
+        .collect()
+}
+
+/// The ring of a footprint (desk frame, m), as described in [`crate::pose`]'s "Ring fit": a
+/// robust circle through its outer contour in `bins` sectors (radius quantile `quantile`),
+/// resampled about each new centre; `None` for fewer than three points or collinear points.
+/// `inliers` counts the contour's sectors that the fit kept.
+pub fn fit_footprint_ring(fp: &[Vec2], bins: usize, quantile: f32) -> Option<Circle> {
+    let mut ring = fit_kasa(fp)?;
+    for _ in 0..4 {
+        let samples = contour(fp, ring.centre, bins, quantile);
+        let pts: Vec<Vec2> = samples.iter().map(|s| s.1).collect();
+        let Some((c, _)) = fit_robust(&pts, 3.0, 0.0005, 6) else { break };
+        let moved = c.centre.distance(ring.centre);
+        ring = c;
+        if moved < 1e-5 {
+            break;
+        }
+    }
+    Some(ring)
 }
 
 #[cfg(test)]
