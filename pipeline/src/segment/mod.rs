@@ -438,9 +438,10 @@ fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) 
 /// `footprint` is indexed by the objects' members):
 /// - concentric: the centroid of one lies within half the smaller footprint radius of the
 ///   other's and the radii differ by at most 2×;
-/// - one ring: the union's ring ([`crate::circle::fit_footprint_ring`], the pose stage's fit, `RING_SECTORS` sectors) keeps at
-///   least 3/4 of the sectors with an RMS of at most 10 % of its radius, and at least 80 % of each
-///   object's points lie inside it (its radius plus 3 RMS, at least 6 mm). Two halves of a
+/// - one ring: the union's ring ([`crate::circle::fit_footprint_ring`], the pose stage's fit,
+///   `RING_SECTORS` sectors) keeps at least 3/4 of the sectors with an RMS of at most 10 % of its
+///   radius, and at least 80 % of each object's points lie inside it (its radius plus 3 RMS, at
+///   least 6 mm). Two halves of a
 ///   glass's wall, each an arc of the same circle, pass; two neighbours make a waisted contour,
 ///   and a blob of haze beside an object lies outside its ring. Objects of under 20 points are
 ///   left to the concentric test (the size filter drops them later). On the default scene's
