@@ -117,6 +117,11 @@ pub fn fit_robust(points: &[Vec2], k: f32, floor: f32, rounds: usize) -> Option<
     Some((circle, mask))
 }
 
+/// The sector (of `bins` equal ones, counter-clockwise from +x) holding the direction `d`.
+pub fn sector(d: Vec2, bins: usize) -> usize {
+    ((d.y.atan2(d.x).rem_euclid(TAU) / TAU * bins as f32) as usize).min(bins - 1)
+}
+
 /// Contour samples of a footprint: per sector of `bins` around `centre`, the point at the `q`
 /// quantile of radius, as (sector, point, radius); sectors with fewer than two points are left
 /// out.
@@ -124,8 +129,7 @@ pub fn contour(points: &[Vec2], centre: Vec2, bins: usize, q: f32) -> Vec<(usize
     let mut sectors: Vec<Vec<(f32, Vec2)>> = vec![Vec::new(); bins];
     for p in points {
         let d = *p - centre;
-        let b = ((d.y.atan2(d.x).rem_euclid(TAU) / TAU * bins as f32) as usize).min(bins - 1);
-        sectors[b].push((d.length(), *p));
+        sectors[sector(d, bins)].push((d.length(), *p));
     }
     sectors
         .into_iter()

@@ -18,7 +18,7 @@
 //! the inner wall); a robust circle ([`crate::circle::fit_robust`]: Kåsa, geometric refinement,
 //! rejection beyond 3 σ) is fitted to the contour, and the sampling repeats around the new
 //! centre. Sectors holding a protrusion are rejected by the fit, so a handle does not bias it.
-use crate::circle::{Circle, contour, fit_footprint_ring};
+use crate::circle::{Circle, contour, fit_footprint_ring, sector};
 use crate::error::{PipelineError, Result};
 use crate::segment::{DeskPlane, Segment};
 use glam::{Quat, Vec2, Vec3};
@@ -307,10 +307,7 @@ fn protrusion_clusters(
         .iter()
         .enumerate()
         .filter(|(_, p)| p.distance(ring.centre) > ring.radius + margin)
-        .map(|(i, p)| {
-            let d = *p - ring.centre;
-            (((wrap(d.y.atan2(d.x), TAU) / TAU * bins as f32) as usize).min(bins - 1), i)
-        })
+        .map(|(i, p)| (sector(*p - ring.centre, bins), i))
         .collect();
     let mut hist = vec![0usize; bins];
     for (b, _) in &protrusion {
