@@ -198,6 +198,8 @@ pub fn nerf_views(train_dir: &std::path::Path) -> anyhow::Result<NerfViews> {
         ssim: r.mean_ssim.map(f64::from),
         depth_mae_glass_mm: mean_of(&|m| m.depth_glass.as_ref().map(|d| 1e3 * d.mae as f64)),
         depth_mae_opaque_mm: mean_of(&|m| m.depth_opaque.as_ref().map(|d| 1e3 * d.mae as f64)),
+        median_depth_mae_glass_mm: mean_of(&|m| m.median_depth_glass.as_ref().map(|d| 1e3 * d.mae as f64)),
+        median_depth_mae_opaque_mm: mean_of(&|m| m.median_depth_opaque.as_ref().map(|d| 1e3 * d.mae as f64)),
         psnr_reference_db: r.mean_psnr_reference.map(f64::from),
         noise_psnr_db: r.mean_noise_psnr.map(f64::from),
         steps: r.steps,

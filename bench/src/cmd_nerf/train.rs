@@ -142,6 +142,7 @@ pub(super) fn score(
         let name = &view.camera.name;
         nerf::eval::write_png(&out.join(format!("{name}.png")), r.width, r.height, &r.rgb)?;
         nerf::eval::write_depth_exr(&out.join(format!("{name}_depth.exr")), r.width, r.height, &r.depth_z)?;
+        nerf::eval::write_depth_exr(&out.join(format!("{name}_depth_median.exr")), r.width, r.height, &r.median_depth_z)?;
         if let Some((refs, scores)) = reference.as_mut()
             && let Some(clean) = refs.views.iter().find(|c| c.camera.name == view.camera.name)
         {
@@ -200,6 +201,11 @@ pub(super) fn score_held_out(
         }
     }
     Ok((metrics, scores))
+}
+
+/// A depth error's mean absolute error in mm for printing, `-` when there were no pixels.
+fn mm(d: Option<nerf::eval::DepthError>) -> String {
+    d.map_or("-".into(), |d| format!("{:.1} mm", 1e3 * d.mae))
 }
 
 pub(super) fn mean(v: impl Iterator<Item = f32>) -> Option<f32> {
@@ -278,12 +284,14 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         score_held_out(field.get(), &trainer.grid, &data, &held_out, &a.glass_ids, &a.out.join("eval"), reference.as_ref())?;
     for m in &metrics {
         println!(
-            "{:<14} PSNR {:6.2} dB  SSIM {:.3}  depth MAE glass {}  opaque {}",
+            "{:<14} PSNR {:6.2} dB  SSIM {:.3}  depth MAE (expected / median) glass {} / {}  opaque {} / {}",
             m.view,
             m.psnr,
             m.ssim,
-            m.depth_glass.map_or("-".into(), |d| format!("{:.1} mm", 1e3 * d.mae)),
-            m.depth_opaque.map_or("-".into(), |d| format!("{:.1} mm", 1e3 * d.mae))
+            mm(m.depth_glass),
+            mm(m.median_depth_glass),
+            mm(m.depth_opaque),
+            mm(m.median_depth_opaque)
         );
     }
     let report = train_report(&a, trainer, device, run, metrics, reference_scores);

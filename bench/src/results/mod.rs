@@ -110,6 +110,12 @@ pub struct NerfViews {
     pub depth_mae_glass_mm: Option<f64>,
     /// Mean absolute expected-depth error on opaque pixels, mm.
     pub depth_mae_opaque_mm: Option<f64>,
+    /// Mean absolute median-depth error (where the opacity reaches ½) on glass pixels, mm.
+    #[serde(default)]
+    pub median_depth_mae_glass_mm: Option<f64>,
+    /// Mean absolute median-depth error on opaque pixels, mm.
+    #[serde(default)]
+    pub median_depth_mae_opaque_mm: Option<f64>,
     /// Mean PSNR against clean references of the held-out views (`[render] reference_spp`), dB.
     #[serde(default)]
     pub psnr_reference_db: Option<f64>,

@@ -1,7 +1,7 @@
 //! Held-out evaluation: PSNR and SSIM of rendered colour against the view's image, and the error
-//! of the expected depth against the view's depth map, separately on glass pixels (mask id in a
-//! given list) and on all other pixels with a depth return whose surface lies inside the model's
-//! scene bound (what lies beyond the bound is background to the model, not geometry).
+//! of the expected and the median depth against the view's depth map, separately on glass pixels
+//! (mask id in a given list) and on all other pixels with a depth return whose surface lies inside
+//! the model's scene bound (what lies beyond the bound is background to the model, not geometry).
 use super::checkpoint::write_atomic;
 use super::data::{Aabb, Dataset, View};
 use super::field::RadianceField;
@@ -122,6 +122,13 @@ pub struct ViewMetrics {
     pub depth_glass: Option<DepthError>,
     /// Depth error on the other pixels with a depth return (all of them when there is no mask).
     pub depth_opaque: Option<DepthError>,
+    /// Error of the median depth (where the opacity reaches ½, nerfstudio's `depth`) on the
+    /// glass pixels; `depth_glass` scores the expected depth.
+    #[serde(default)]
+    pub median_depth_glass: Option<DepthError>,
+    /// Error of the median depth on the other pixels, as `depth_opaque`.
+    #[serde(default)]
+    pub median_depth_opaque: Option<DepthError>,
     /// Pixels with a depth return left out of both depth errors because their surface lies
     /// outside the model's bound.
     #[serde(default)]
@@ -141,8 +148,8 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3,
         ));
     }
     let truth: Vec<[f32; 3]> = view.rgba.iter().map(|p| std::array::from_fn(|c| p[c] * p[3] + bg[c] * (1.0 - p[3]))).collect();
-    let mut glass = Vec::new();
-    let mut opaque = Vec::new();
+    let (mut glass, mut opaque) = (Vec::new(), Vec::new());
+    let (mut glass_median, mut opaque_median) = (Vec::new(), Vec::new());
     let mut outside = 0;
     let cam = &view.camera;
     let forward = cam.world_from_camera.transform_vector(Vec3::Z);
@@ -159,8 +166,15 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3,
                 continue;
             }
             let e = (render.depth_z[i] - depth[i]).abs();
+            let e_median = (render.median_depth_z[i] - depth[i]).abs();
             let is_glass = view.mask.as_ref().is_some_and(|m| glass_ids.contains(&m[i]));
-            if is_glass { glass.push(e) } else { opaque.push(e) }
+            if is_glass {
+                glass.push(e);
+                glass_median.push(e_median);
+            } else {
+                opaque.push(e);
+                opaque_median.push(e_median);
+            }
         }
     }
     Ok(ViewMetrics {
@@ -169,6 +183,8 @@ pub fn evaluate(render: &RenderedView, view: &View, glass_ids: &[u16], bg: Vec3,
         ssim: ssim(&render.rgb, &truth, render.width as usize, render.height as usize),
         depth_glass: DepthError::of(glass),
         depth_opaque: DepthError::of(opaque),
+        median_depth_glass: DepthError::of(glass_median),
+        median_depth_opaque: DepthError::of(opaque_median),
         depth_outside_bound: outside,
     })
 }

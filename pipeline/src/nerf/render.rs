@@ -190,6 +190,10 @@ pub struct RayRender {
     pub depth: f32,
     /// Opacity 1 − T_end.
     pub opacity: f32,
+    /// Median depth (nerfstudio's `depth`): the ray parameter (m along the unit direction) at
+    /// which the opacity reaches ½, exact for the constant σ of each sample's step; the bound's
+    /// exit when it never does (the model then sees the background); 0 when the ray misses the bound.
+    pub median_depth: f32,
     /// Ray parameter of the first sample whose weight exceeds the given threshold, if any.
     pub first_hit: Option<f32>,
 }
@@ -206,7 +210,7 @@ pub fn render_rays(
     bg: Option<Vec3>,
     first_hit_weight: f32,
 ) -> Vec<RayRender> {
-    let mut out = vec![RayRender { color: Vec3::ZERO, depth: 0.0, opacity: 0.0, first_hit: None }; rays.len()];
+    let mut out = vec![RayRender { color: Vec3::ZERO, depth: 0.0, opacity: 0.0, median_depth: 0.0, first_hit: None }; rays.len()];
     for (chunk_rays, chunk_out) in rays.chunks(8192).zip(out.chunks_mut(8192)) {
         let bgs = chunk_backgrounds(field, chunk_rays, bg);
         let states = march_chunk(field, grid, chunk_rays, first_hit_weight);
@@ -216,6 +220,7 @@ pub fn render_rays(
                 color: s.color + s.trans * *bg,
                 depth: if opacity > 1e-6 { s.depth / opacity } else { 0.0 },
                 opacity,
+                median_depth: s.median.unwrap_or(s.t_end),
                 first_hit: s.first,
             };
         }
@@ -236,7 +241,8 @@ fn chunk_backgrounds(field: &dyn RadianceField, chunk_rays: &[Ray], bg: Option<V
     }
 }
 
-/// Per ray of an inference render: (t, transmittance, colour, depth sum, samples taken, first hit, done).
+/// Per ray of an inference render: (t, transmittance, colour, depth sum, samples taken, median
+/// depth, first hit, done).
 struct MarchState {
     t: f32,
     t_end: f32,
@@ -244,8 +250,32 @@ struct MarchState {
     color: Vec3,
     depth: f32,
     taken: usize,
+    median: Option<f32>,
     first: Option<f32>,
     done: bool,
+}
+
+impl MarchState {
+    /// A ray that starts marching at `t` and leaves the bound at `t_end` (m along its direction).
+    fn new(t: f32, t_end: f32, done: bool) -> MarchState {
+        MarchState { t, t_end, trans: 1.0, color: Vec3::ZERO, depth: 0.0, taken: 0, median: None, first: None, done }
+    }
+
+    /// Composites the sample at `t` (step `dt`, density `sigma` 1/m, colour `rgb`) behind the
+    /// ones added before it.
+    fn add(&mut self, t: f32, dt: f32, sigma: f32, rgb: Vec3, first_hit_weight: f32) {
+        let alpha = 1.0 - (-sigma * dt).exp();
+        let w = self.trans * alpha;
+        if self.first.is_none() && w > first_hit_weight {
+            self.first = Some(t);
+        }
+        self.color += w * rgb;
+        self.depth += w * t;
+        if self.median.is_none() && self.trans * (1.0 - alpha) <= 0.5 {
+            self.median = Some(median_in_step(t, dt, sigma, self.trans));
+        }
+        self.trans *= 1.0 - alpha;
+    }
 }
 
 /// Marches and composites a chunk of rays, `round` occupied samples per active ray at a time,
@@ -259,19 +289,8 @@ fn march_chunk(field: &dyn RadianceField, grid: &OccupancyGrid, chunk_rays: &[Ra
     let mut states: Vec<MarchState> = chunk_rays
         .iter()
         .map(|r| match model.bound.intersect(r.origin, r.dir) {
-            Some((a, b)) => MarchState {
-                t: a + 0.5 * dt,
-                t_end: b,
-                trans: 1.0,
-                color: Vec3::ZERO,
-                depth: 0.0,
-                taken: 0,
-                first: None,
-                done: false,
-            },
-            None => {
-                MarchState { t: 0.0, t_end: 0.0, trans: 1.0, color: Vec3::ZERO, depth: 0.0, taken: 0, first: None, done: true }
-            }
+            Some((a, b)) => MarchState::new(a + 0.5 * dt, b, false),
+            None => MarchState::new(0.0, 0.0, true),
         })
         .collect();
     loop {
@@ -303,15 +322,7 @@ fn march_chunk(field: &dyn RadianceField, grid: &OccupancyGrid, chunk_rays: &[Ra
             let s = &mut states[i];
             for &t in ts {
                 if s.trans >= min_t {
-                    let alpha = 1.0 - (-sigma[k] * dt).exp();
-                    let w = s.trans * alpha;
-                    if s.first.is_none() && w > first_hit_weight {
-                        s.first = Some(t);
-                    }
-                    let c = &rgb[3 * k..3 * k + 3];
-                    s.color += w * Vec3::new(c[0], c[1], c[2]);
-                    s.depth += w * t;
-                    s.trans *= 1.0 - alpha;
+                    s.add(t, dt, sigma[k], Vec3::from_slice(&rgb[3 * k..3 * k + 3]), first_hit_weight);
                 }
                 k += 1;
             }
@@ -321,6 +332,13 @@ fn march_chunk(field: &dyn RadianceField, grid: &OccupancyGrid, chunk_rays: &[Ra
         }
     }
     states
+}
+
+/// Where in the step of length `dt` centred on `t`, with constant density `sigma` (1/m), the
+/// transmittance falls from `trans` (> ½ on entry) to ½: T(s) = trans·e^(−σ s).
+fn median_in_step(t: f32, dt: f32, sigma: f32, trans: f32) -> f32 {
+    let into = if sigma > 0.0 { (2.0 * trans).ln() / sigma } else { dt };
+    t - 0.5 * dt + into.clamp(0.0, dt)
 }
 
 /// A rendered image: colour (display space, [0, 1]) and expected z-depth (m along the optical
@@ -335,6 +353,8 @@ pub struct RenderedView {
     pub rgb: Vec<[f32; 3]>,
     /// Expected z-depth, m.
     pub depth_z: Vec<f32>,
+    /// Median z-depth (see [`RayRender::median_depth`]), m.
+    pub median_depth_z: Vec<f32>,
     /// Opacity per pixel.
     pub opacity: Vec<f32>,
 }
@@ -356,6 +376,7 @@ pub fn render_view_bg(field: &dyn RadianceField, grid: &OccupancyGrid, camera: &
         height: h,
         rgb: res.iter().map(|r| r.color.clamp(Vec3::ZERO, Vec3::ONE).to_array()).collect(),
         depth_z: res.iter().zip(&rays).map(|(r, ray)| r.depth * ray.dir.dot(forward)).collect(),
+        median_depth_z: res.iter().zip(&rays).map(|(r, ray)| r.median_depth * ray.dir.dot(forward)).collect(),
         opacity: res.iter().map(|r| r.opacity).collect(),
     }
 }
@@ -442,6 +463,29 @@ mod tests {
             assert!((fd - res.transmittance).abs() < 1e-4, "channel {c}: fd {fd} vs T {}", res.transmittance);
         }
         assert!(res.transmittance > 0.5 && res.transmittance < 1.0);
+    }
+
+    #[test]
+    fn the_median_depth_of_a_uniform_slab_is_where_half_the_light_is_stopped() {
+        // A slab of σ = 40 /m from t = 0.3 m: T(t) = exp(−σ (t − 0.3)) is ½ at 0.3 + ln 2 / σ,
+        // whatever the step; the expected depth lies deeper, at 0.3 + 1/σ for a thick slab.
+        let sigma = 40.0f32;
+        for dt in [0.001f32, 0.003, 0.01] {
+            let mut s = MarchState::new(0.3 + 0.5 * dt, 1.0, false);
+            let mut t = s.t;
+            while t < 1.0 {
+                s.add(t, dt, sigma, Vec3::ONE, 0.5);
+                t += dt;
+            }
+            let want = 0.3 + std::f32::consts::LN_2 / sigma;
+            let median = s.median.expect("the slab stops half the light");
+            assert!((median - want).abs() < 1e-5, "dt {dt}: median {median} vs {want}");
+            assert!((s.depth / (1.0 - s.trans) - (0.3 + 1.0 / sigma)).abs() < dt, "dt {dt}: expected {}", s.depth);
+        }
+        // A ray that stops less than half the light has no median of its own.
+        let mut thin = MarchState::new(0.3, 1.0, false);
+        thin.add(0.3, 0.01, 10.0, Vec3::ONE, 0.5);
+        assert_eq!(thin.median, None);
     }
 
     #[test]
