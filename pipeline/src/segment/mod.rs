@@ -22,7 +22,9 @@
 //!    touching each other, split where the surface turns concave.
 //! 5. The waiting base points join the object of the nearest grown point within [`BASE_REACH`]
 //!    in the footprint (normals are then estimated again over all kept points); objects with
-//!    concentric footprints of similar size are one (a noisy cloud splits a glass into its walls).
+//!    concentric footprints of similar size are one (a noisy cloud splits a glass into its walls),
+//!    and points of one object inside another's footprint ring go to that one (a floater that
+//!    bridges two glasses carries part of one's wall into the other's region).
 //! 6. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
 //!    are dropped and reported, except that an object whose footprint lies over desk the cloud
 //!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
@@ -258,6 +260,7 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
     });
     let grown = if bases.is_empty() { grown } else { join_bases(cloud, &plane, config, &bases, &grown, &mut objects)? };
     merge_concentric(&mut objects, &grown.footprint);
+    reclaim_walls(&mut objects, &grown.footprint);
     let desk_cells: HashSet<(i64, i64)> =
         out.desk_indices.iter().map(|&i| shadow_cell(out.plane.footprint(cloud.points[i]))).collect();
     let kept = filter_objects(objects, &grown, &desk_cells, config, &mut out.dropped);
@@ -433,6 +436,65 @@ fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) 
     segments
 }
 
+/// Sectors of the footprint rings that [`merge_concentric`] and [`reclaim_walls`] fit.
+const RING_SECTORS: usize = 90;
+
+/// The footprint ring of an object's points (desk frame, m) when it is a clean ring: at least 20
+/// points, 3/4 of [`RING_SECTORS`] sectors kept, RMS at most 10 % of its radius; with the reach
+/// of its wall, its radius plus 3 RMS (at least 6 mm).
+fn clean_ring(members: &[usize], footprint: &[Vec2]) -> Option<(crate::circle::Circle, f32)> {
+    if members.len() < 20 {
+        return None;
+    }
+    let points: Vec<Vec2> = members.iter().map(|&i| footprint[i]).collect();
+    let ring = crate::circle::fit_footprint_ring(&points, RING_SECTORS, 0.9)?;
+    let clean = ring.inliers * 4 >= RING_SECTORS * 3 && ring.rms <= 0.1 * ring.radius;
+    clean.then(|| (ring, ring.radius + (3.0 * ring.rms).max(0.006)))
+}
+
+/// Gives each object with a clean footprint ring back the points of other objects that lie
+/// within its wall's reach and outside their own ring's ([`clean_ring`]; `footprint` is indexed
+/// by the objects' members, desk frame, m). A floater that joins two glasses carries part of one
+/// glass's wall into the other's region; the wall lies on the first glass's ring. Objects stand
+/// at least a layout clearance (15 mm) apart, more than a ring's reach, so a true neighbour's
+/// wall or a mug's handle is never within it. A point inside several rings goes to the one it
+/// lies deepest in (distance over radius); an object keeps its points when more than half of
+/// them would go (then the ring, not the points, is in doubt). Rings are fitted once, before
+/// any point moves.
+fn reclaim_walls(objects: &mut [Vec<usize>], footprint: &[Vec2]) {
+    let rings: Vec<Option<(crate::circle::Circle, f32)>> = objects.iter().map(|m| clean_ring(m, footprint)).collect();
+    let mut moves: Vec<(usize, Vec<(usize, usize)>)> = Vec::new();
+    for (b, members) in objects.iter().enumerate() {
+        let inside = |ring: &Option<(crate::circle::Circle, f32)>, p: Vec2| {
+            ring.as_ref().and_then(|(c, reach)| (p.distance(c.centre) <= *reach).then(|| p.distance(c.centre) / c.radius))
+        };
+        let leaving: Vec<(usize, usize)> = members
+            .iter()
+            .enumerate()
+            .filter(|&(_, &i)| inside(&rings[b], footprint[i]).is_none())
+            .filter_map(|(k, &i)| {
+                (0..objects.len())
+                    .filter(|&a| a != b)
+                    .filter_map(|a| inside(&rings[a], footprint[i]).map(|depth| (a, depth)))
+                    .min_by(|x, y| x.1.total_cmp(&y.1))
+                    .map(|(a, _)| (k, a))
+            })
+            .collect();
+        if !leaving.is_empty() && 2 * leaving.len() <= members.len() {
+            moves.push((b, leaving));
+        }
+    }
+    for (b, leaving) in moves {
+        let taken: HashSet<usize> = leaving.iter().map(|&(k, _)| k).collect();
+        for &(k, a) in &leaving {
+            let point = objects[b][k];
+            objects[a].push(point);
+        }
+        let kept: Vec<usize> = objects[b].iter().enumerate().filter(|(k, _)| !taken.contains(k)).map(|(_, &i)| i).collect();
+        objects[b] = kept;
+    }
+}
+
 /// Merges objects that must be one (two objects cannot stand in one place; a noisy cloud splits
 /// a glass into its walls or halves), by either of two tests on their footprints (desk frame, m;
 /// `footprint` is indexed by the objects' members):
@@ -448,7 +510,6 @@ fn build_segments(mut kept: Vec<Vec<usize>>, grown: &Grown, cloud: &PointCloud) 
 ///   NeRF cloud (def18) the halves of the cylindrical cup fit one ring at 7-10 % and every pair
 ///   of neighbours at 13 % or worse (or fails the sector or inside tests).
 fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
-    const RING_SECTORS: usize = 90;
     let circle = |members: &[usize]| {
         let c = members.iter().map(|&i| footprint[i]).sum::<Vec2>() / members.len().max(1) as f32;
         (c, members.iter().map(|&i| footprint[i].distance(c)).fold(0.0, f32::max))
@@ -519,4 +580,52 @@ pub fn point_labels(seg: &Segmentation, points: usize) -> Vec<Option<usize>> {
         }
     }
     labels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f32::consts::TAU;
+
+    /// `n` points on a circle of radius `r` about `c`, scattered radially by up to ±`noise` m,
+    /// between the angles `from` and `to` (radians).
+    fn arc(c: Vec2, r: f32, from: f32, to: f32, n: usize, noise: f32, seed: u64) -> Vec<Vec2> {
+        (0..n)
+            .map(|i| {
+                let a = from + (to - from) * (i as f32 + 0.5) / n as f32;
+                let dr = noise * (2.0 * scenes::rng::uniform(seed, &[i as u64]) - 1.0);
+                c + (r + dr) * Vec2::from_angle(a)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_glass_gets_back_the_wall_its_neighbour_grew_over_and_a_handle_stays() {
+        // Glass A (r 35 mm at x = −50 mm): its wall facing B (±35° about +x) grew into B's
+        // region over a floater. Mug B (r 30 mm at x = +45 mm, so 15 mm between the walls) has
+        // a handle on its far side (+x, out to 50 mm from its centre).
+        let (ca, cb) = (Vec2::new(-0.05, 0.0), Vec2::new(0.045, 0.0));
+        let wall = 35f32.to_radians();
+        let a_own = arc(ca, 0.035, wall, TAU - wall, 400, 0.002, 1);
+        let a_stolen = arc(ca, 0.035, -wall, wall, 80, 0.002, 2);
+        let b_own = arc(cb, 0.03, 0.0, TAU, 400, 0.002, 3);
+        let handle: Vec<Vec2> = (0..40).map(|i| cb + Vec2::new(0.032 + 0.0005 * i as f32, 0.0)).collect();
+        let mut footprint = a_own.clone();
+        let n_a = footprint.len();
+        footprint.extend(&a_stolen);
+        let n_stolen = footprint.len();
+        footprint.extend(&b_own);
+        footprint.extend(&handle);
+        let mut objects = vec![(0..n_a).collect::<Vec<usize>>(), (n_a..footprint.len()).collect()];
+        reclaim_walls(&mut objects, &footprint);
+        let mut a = objects[0].clone();
+        a.sort_unstable();
+        assert_eq!(a, (0..n_stolen).collect::<Vec<_>>(), "A holds its whole wall and nothing of B");
+        assert_eq!(objects[1].len(), footprint.len() - n_stolen, "B keeps its ring and its handle");
+        // Without A's ring clean (a third of its sectors), nothing moves.
+        let few: Vec<usize> = (0..n_a / 3).collect();
+        let mut objects = vec![few.clone(), (n_a..footprint.len()).collect()];
+        reclaim_walls(&mut objects, &footprint);
+        assert_eq!(objects[0], few);
+    }
 }
