@@ -20,11 +20,6 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// Mixed into the scene seed for the `truth` method's surface sample.
-const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
-/// Margin of the truth cloud's desk patch around the objects, m.
-const TRUTH_DESK_MARGIN_M: f32 = 0.08;
-
 /// The built-in method `m` with the config's settings.
 pub fn builtin(m: Method, config: &BenchConfig) -> MethodSpec {
     let source: Arc<dyn CloudSource> = match m {
@@ -56,10 +51,11 @@ impl CloudSource for Truth {
 
     fn run(&self, job: &mut SceneJob, inputs: &SceneInputs) -> anyhow::Result<String> {
         let scene = &inputs.scene;
-        let inputs_key = format!("{}|{TRUTH_SAMPLE_SEED}|{TRUTH_DESK_MARGIN_M}", inputs.scene_key);
+        let inputs_key =
+            format!("{}|{}|{}", inputs.scene_key, crate::truth::TRUTH_SAMPLE_SEED, crate::truth::TRUTH_DESK_MARGIN_M);
         job.stage(self.name(), &["bench::truth"], &inputs_key, |dir| {
             // An independent sample from the reference's, so its figures measure sampling, not identity.
-            let cloud = crate::truth::truth_cloud(scene, scene.seed ^ TRUTH_SAMPLE_SEED, TRUTH_DESK_MARGIN_M);
+            let cloud = crate::truth::method_cloud(scene);
             write_ply(&dir.join("cloud.ply"), &cloud, PlyEncoding::BinaryLittleEndian)?;
             Ok(())
         })

@@ -21,7 +21,19 @@ pub fn object_surfaces(scene: &ResolvedScene, seed: u64) -> Vec<(Vec<Vec3>, Vec<
         .collect()
 }
 
-/// The `truth` method's scene cloud: every object's surface plus the desk top inside `margin`
+/// Mixed into the scene seed for the `truth` method's surface sample.
+pub const TRUTH_SAMPLE_SEED: u64 = 0x7275_7468;
+/// Margin of the `truth` method's desk patch around the objects, m.
+pub const TRUTH_DESK_MARGIN_M: f32 = 0.08;
+
+/// The `truth` method's cloud of a scene, as the benchmark samples it ([`truth_cloud`] with the
+/// scene's seed mixed with [`TRUTH_SAMPLE_SEED`], the desk [`TRUTH_DESK_MARGIN_M`] around the
+/// objects); world frame, m.
+pub fn method_cloud(scene: &ResolvedScene) -> PointCloud {
+    truth_cloud(scene, scene.seed ^ TRUTH_SAMPLE_SEED, TRUTH_DESK_MARGIN_M)
+}
+
+/// A scene cloud of every object's surface plus the desk top inside `margin`
 /// (m) of the objects' layout, with normals, as a perfect reconstruction would give.
 pub fn truth_cloud(scene: &ResolvedScene, seed: u64, margin: f32) -> PointCloud {
     let mut cloud = PointCloud::default();

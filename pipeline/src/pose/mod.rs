@@ -50,6 +50,14 @@ pub struct PoseConfig {
     /// cloud, a floater between two cups spans 0.06 of the prismatic cup's height, the mug's
     /// handle 0.42 of the mug's).
     pub key_region_min_height_fraction: f32,
+    /// … and when the 10th percentile of its points' heights lies at least this fraction of
+    /// `d_max` above the desk (default 0.2): a handle hangs from the body (the sampled mugs'
+    /// handles start at 0.1 of the height or more), while haze that clings to a wall stands on
+    /// the desk. Measured: the true clouds' handles (seeds 1–3) at 0.28–0.33, the NeRF clouds'
+    /// handles (seeds 1, 2) at 0.29 and 0.33, their wall-side haze at 0.05–0.15. Of several
+    /// protrusions, the one that passes both height tests is the key region; the others are
+    /// haze.
+    pub key_region_min_lift: f32,
     /// Fraction of the highest points ignored by `d_max` (stray points; default 0.002).
     pub height_trim: f32,
     /// Largest polygon side count tried for prismatic cups (default 12).
@@ -81,6 +89,7 @@ impl Default for PoseConfig {
             protrusion_min_fraction: 0.01,
             protrusion_min_points: 15,
             key_region_min_height_fraction: 0.15,
+            key_region_min_lift: 0.2,
             height_trim: 0.002,
             max_sides: 12,
             polygon_min_amplitude: 0.008,
@@ -266,17 +275,24 @@ fn classify(
     let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
     let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
     let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
-    if ring_ok && big.len() == 1 {
-        let members: Vec<usize> = protrusion.iter().filter(|(b, _)| cluster_of[*b] == big[0]).map(|(_, i)| *i).collect();
-        let mut hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
+    let members_of =
+        |c: usize| -> Vec<usize> { protrusion.iter().filter(|(b, _)| cluster_of[*b] == c).map(|(_, i)| *i).collect() };
+    let hangs_like_a_handle = |c: usize| {
+        let mut hs: Vec<f32> = members_of(c).iter().map(|&i| heights[i]).collect();
         hs.sort_by(f32::total_cmp);
         let quantile = |q: f32| hs[((hs.len() - 1) as f32 * q).round() as usize];
-        if quantile(0.9) - quantile(0.1) < config.key_region_min_height_fraction * d_max {
-            return (SymmetryClass::Irregular, None, 0.0, 0);
-        }
-        let pts: Vec<Vec2> = members.iter().map(|&i| fp[i] - ring.centre).collect();
+        quantile(0.9) - quantile(0.1) >= config.key_region_min_height_fraction * d_max
+            && quantile(0.1) >= config.key_region_min_lift * d_max
+    };
+    let handles: Vec<usize> = big.iter().copied().filter(|&c| hangs_like_a_handle(c)).collect();
+    if ring_ok && handles.len() == 1 {
+        let pts: Vec<Vec2> = members_of(handles[0]).iter().map(|&i| fp[i] - ring.centre).collect();
         (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
-    } else if big.len() != 1 {
+    } else if big.len() == 1 {
+        // One protrusion that is no handle (a floater at one height, haze on the desk) or a
+        // ring too rough to hold a key region.
+        (SymmetryClass::Irregular, None, 0.0, 0)
+    } else {
         let polygonal =
             |h: &Harmonic| h.amplitude >= config.polygon_min_amplitude && h.amplitude >= config.polygon_contrast * h.floor;
         match strongest_harmonic(fp, ring, bins, config) {
@@ -288,8 +304,6 @@ fn classify(
             None if ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
             _ => (SymmetryClass::Irregular, None, 0.0, 0),
         }
-    } else {
-        (SymmetryClass::Irregular, None, 0.0, 0)
     }
 }
 
@@ -500,5 +514,35 @@ mod tests {
         assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
         let (class, yaw, _, _) = classify(&fp, &heights(0.04, 0.043), 0.1, &ring, 90, &config);
         assert_eq!((class, yaw), (SymmetryClass::Irregular, None));
+    }
+
+    #[test]
+    fn of_a_handle_and_haze_standing_on_the_desk_the_handle_is_the_key_region() {
+        // A mug body (r 30 mm, 0–100 mm high), its handle at yaw 1 rad (30–70 mm high) and a bump
+        // of haze as big at yaw −2 rad that reaches down to the desk (5–65 mm, as on the default
+        // scene's 6000-step NeRF cloud, where two protrusions made the mug "prismatic").
+        let config = PoseConfig::default();
+        let ring = Circle { centre: Vec2::ZERO, radius: 0.03, rms: 0.001, inliers: 90 };
+        let u = |i: u64, d: u64| scenes::rng::uniform(4, &[i, d]);
+        let mut fp = noisy_footprint(2, 900, 0.0005, |_| 0.03);
+        let body = fp.len();
+        let bump = |yaw: f32, k: u64| -> Vec<Vec2> {
+            (0..80).map(|i| Vec2::from_angle(yaw + 0.2 * (u(i + k, 0) - 0.5)) * (0.04 + 0.015 * u(i + k, 1))).collect()
+        };
+        fp.extend(bump(1.0, 0));
+        fp.extend(bump(-2.0, 100));
+        let heights: Vec<f32> = (0..fp.len())
+            .map(|i| match i {
+                i if i < body => 0.1 * u(i as u64, 2),
+                i if i < body + 80 => 0.03 + 0.04 * u(i as u64, 3),
+                i => 0.005 + 0.06 * u(i as u64, 3),
+            })
+            .collect();
+        let (class, yaw, _, points) = classify(&fp, &heights, 0.1, &ring, 90, &config);
+        assert_eq!((class, points), (SymmetryClass::KeyRegion, 80));
+        assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
+        // Lift the haze off the desk like a second handle: two candidates, no key region.
+        let lifted: Vec<f32> = heights.iter().enumerate().map(|(i, h)| if i >= body + 80 { h + 0.03 } else { *h }).collect();
+        assert_ne!(classify(&fp, &lifted, 0.1, &ring, 90, &config).0, SymmetryClass::KeyRegion);
     }
 }

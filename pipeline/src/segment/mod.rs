@@ -258,7 +258,9 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
         labels: &labels,
         config,
     });
+    let n_grown = grown.indices.len();
     let grown = if bases.is_empty() { grown } else { join_bases(cloud, &plane, config, &bases, &grown, &mut objects)? };
+    attach_hanging_parts(&mut objects, &graph, &grown.heights, n_grown, config.base_height, config.min_links);
     merge_concentric(&mut objects, &grown.footprint);
     reclaim_walls(&mut objects, &grown.footprint);
     let desk_cells: HashSet<(i64, i64)> =
@@ -373,6 +375,64 @@ fn join_bases(
         objects[o].push(candidates.len() + k);
     }
     Ok(Grown::new(all, cloud_all, curvature, plane))
+}
+
+/// How far above `base_height` the lowest grown point of an object must lie for it to hang
+/// ([`attach_hanging_parts`]), m.
+const HANG_GAP: f32 = 0.005;
+
+/// Joins each object that hangs, its lowest grown point (`heights`, m above P_desk, of the first
+/// `n_grown` points: the grown ones) more than [`HANG_GAP`] above `base_height`, to the object it
+/// shares most kNN edges with (`graph`, over the grown points; at least `min_links`), when that
+/// one does not hang and has at least twice its points. A wall that stands on the desk runs on
+/// down through `base_height`. A mug's handle is a patch of its own (its join with the wall is
+/// concave) whose lowest point may lie under `contact_height` (seed 2 of the default preset:
+/// 24 mm) and which may take a few base points from the wall under it by footprint (seed 4), so
+/// it stood as an object or was dropped as floating; but it hangs from the body. An object seen
+/// only from above (a lid) has no neighbour within the graph's reach: objects stand a layout
+/// clearance apart.
+fn attach_hanging_parts(
+    objects: &mut Vec<Vec<usize>>,
+    graph: &[Vec<usize>],
+    heights: &[f32],
+    n_grown: usize,
+    base_height: f32,
+    min_links: usize,
+) {
+    let mut label = vec![usize::MAX; n_grown];
+    for (o, members) in objects.iter().enumerate() {
+        for &i in members.iter().filter(|&&i| i < n_grown) {
+            label[i] = o;
+        }
+    }
+    let hangs: Vec<bool> = objects
+        .iter()
+        .map(|m| m.iter().filter(|&&i| i < n_grown).map(|&i| heights[i]).fold(f32::INFINITY, f32::min) > base_height + HANG_GAP)
+        .collect();
+    let mut target: Vec<Option<usize>> = vec![None; objects.len()];
+    for (o, members) in objects.iter().enumerate().filter(|(o, _)| hangs[*o]) {
+        let mut links: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+        for &i in members.iter().filter(|&&i| i < n_grown) {
+            for &j in &graph[i] {
+                let l = label[j];
+                if l != usize::MAX && l != o {
+                    *links.entry(l).or_default() += 1;
+                }
+            }
+        }
+        target[o] = links
+            .into_iter()
+            .filter(|&(l, count)| count >= min_links && !hangs[l] && objects[l].len() >= 2 * members.len())
+            .max_by_key(|&(l, count)| (count, std::cmp::Reverse(l)))
+            .map(|(l, _)| l);
+    }
+    for (o, t) in target.into_iter().enumerate() {
+        if let Some(t) = t {
+            let moved = std::mem::take(&mut objects[o]);
+            objects[t].extend(moved);
+        }
+    }
+    objects.retain(|m| !m.is_empty());
 }
 
 /// Keeps the objects that touch P_desk (or stand over desk the cloud does not show) and have
@@ -597,6 +657,30 @@ mod tests {
                 c + (r + dr) * Vec2::from_angle(a)
             })
             .collect()
+    }
+
+    #[test]
+    fn a_hanging_part_joins_the_larger_object_it_touches() {
+        // Points 0..10, heights in m; base height 15 mm. Object 0: a wall down to 15.5 mm
+        // (0..5); 1: a handle from 24 mm up, linked to it by 3 edges (5..7); 2: a lid at 80 mm
+        // alone (7); 3: a neighbour standing on the desk (8..10), linked to the wall by 3 edges.
+        let heights = [0.0155, 0.03, 0.05, 0.07, 0.09, 0.024, 0.05, 0.08, 0.016, 0.04];
+        let mut graph = vec![Vec::new(); 10];
+        for (i, j) in [(5, 0), (5, 1), (6, 2), (8, 3), (9, 3), (8, 4)] {
+            graph[i].push(j);
+            graph[j].push(i);
+        }
+        let objects = vec![vec![0, 1, 2, 3, 4], vec![5, 6], vec![7], vec![8, 9]];
+        let mut joined = objects.clone();
+        attach_hanging_parts(&mut joined, &graph, &heights, 10, 0.015, 3);
+        assert_eq!(joined, vec![vec![0, 1, 2, 3, 4, 5, 6], vec![7], vec![8, 9]]);
+        // Two links are too few; a handle that reaches down to the base band stands.
+        let mut few = objects.clone();
+        attach_hanging_parts(&mut few, &graph, &heights, 10, 0.015, 4);
+        assert_eq!(few, objects);
+        let mut low = objects.clone();
+        attach_hanging_parts(&mut low, &graph, &[0.0155, 0.03, 0.05, 0.07, 0.09, 0.018, 0.05, 0.08, 0.016, 0.04], 10, 0.015, 3);
+        assert_eq!(low, objects);
     }
 
     #[test]
