@@ -203,16 +203,16 @@ fn run_config(a: RunArgs) -> anyhow::Result<()> {
 }
 
 fn compare(a: CompareArgs) -> anyhow::Result<()> {
-    let before = Results::load(&a.before)?;
-    let after = Results::load(&a.after)?;
+    let before = results::ComparedResults::load(&a.before)?;
+    let after = results::ComparedResults::load(&a.after)?;
     if before.config_hash != after.config_hash {
         println!(
             "note: the configs differ ({} {} vs {} {}); rows are compared by method and kind",
-            before.config.name, before.config_hash, after.config.name, after.config_hash
+            before.config_name, before.config_hash, after.config_name, after.config_hash
         );
     }
     let tolerances = results::tolerances(&a.tolerance)?;
-    let changes = results::compare(&before, &after, &tolerances);
+    let changes = results::compare(&before.summary, &after.summary, &tolerances);
     let fmt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.4}"));
     if changes.is_empty() {
         println!("no figure changed");

@@ -1,6 +1,6 @@
 //! `bench compare`: every changed figure of two results, and which changed for the worse by more
 //! than its tolerance (in the figure's unit).
-use super::{KindSummary, Results};
+use super::{KindSummary, Summary};
 use anyhow::{Context, bail};
 use std::collections::BTreeMap;
 
@@ -75,13 +75,12 @@ pub fn tolerances(overrides: &[String]) -> anyhow::Result<BTreeMap<&'static str,
 
 /// Compares the tables of two results. A figure regresses when it gets worse by more than its
 /// tolerance (`tolerances`, in the figure's unit; see [`FIGURES`]), or disappears.
-pub fn compare(a: &Results, b: &Results, tolerances: &BTreeMap<&'static str, f64>) -> Vec<Change> {
+pub fn compare(a: &Summary, b: &Summary, tolerances: &BTreeMap<&'static str, f64>) -> Vec<Change> {
     let mut out = Vec::new();
-    let find =
-        |r: &Results, method: &str, kind: &str| r.summary.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
+    let find = |r: &Summary, method: &str, kind: &str| r.rows.iter().find(|x| x.method == method && x.kind == kind).cloned();
     // Rows in the order the results list them (methods in config order).
     let mut keys: Vec<(String, String)> = Vec::new();
-    for r in a.summary.rows.iter().chain(&b.summary.rows) {
+    for r in a.rows.iter().chain(&b.rows) {
         if !keys.iter().any(|(m, k)| *m == r.method && *k == r.kind) {
             keys.push((r.method.clone(), r.kind.clone()));
         }

@@ -314,6 +314,57 @@ pub struct KindSummary {
     pub success_rate: Option<f64>,
 }
 
+/// The text of a results file whose `schema_version` this binary reads; an error naming the
+/// file otherwise.
+fn read_checked(path: &Path) -> anyhow::Result<String> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    #[derive(Deserialize)]
+    struct Version {
+        schema_version: Option<serde_json::Number>,
+    }
+    let v: Version = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    match v.schema_version {
+        Some(x) if x.as_u64() == Some(SCHEMA_VERSION as u64) => Ok(text),
+        Some(x) => bail!(
+            "{}: schema_version {x}, but this glassgrasp reads results of schema {SCHEMA_VERSION} only (rerun the benchmark with this binary, or compare with the glassgrasp that wrote it)",
+            path.display()
+        ),
+        None => bail!("{}: no `schema_version` field: not a glassgrasp results file", path.display()),
+    }
+}
+
+/// What `bench compare` reads of a results file: its summary and its config's name and hash.
+/// The config itself is not read, so a baseline written by a version whose config had other
+/// keys (renamed or removed since) still compares; its hash differs, and the comparison says so.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ComparedResults {
+    /// The config's `name`.
+    pub config_name: String,
+    /// FNV-1a hash of the config.
+    pub config_hash: String,
+    /// The aggregate tables.
+    pub summary: Summary,
+}
+
+impl ComparedResults {
+    /// Reads the summary, config name and hash of a `results.json`.
+    pub fn load(path: &Path) -> anyhow::Result<ComparedResults> {
+        #[derive(Deserialize)]
+        struct Named {
+            name: String,
+        }
+        #[derive(Deserialize)]
+        struct File {
+            config: Named,
+            config_hash: String,
+            summary: Summary,
+        }
+        let f: File = serde_json::from_str(&read_checked(path)?)
+            .with_context(|| format!("{}: not a glassgrasp results file", path.display()))?;
+        Ok(ComparedResults { config_name: f.config.name, config_hash: f.config_hash, summary: f.summary })
+    }
+}
+
 /// The aggregate tables.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -364,20 +415,7 @@ pub fn units() -> BTreeMap<String, String> {
 impl Results {
     /// Reads a results file, checking its schema version.
     pub fn load(path: &Path) -> anyhow::Result<Results> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        #[derive(Deserialize)]
-        struct Version {
-            schema_version: Option<serde_json::Number>,
-        }
-        let v: Version = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        match v.schema_version {
-            Some(x) if x.as_u64() == Some(SCHEMA_VERSION as u64) => {}
-            Some(x) => bail!(
-                "{}: schema_version {x}, but this glassgrasp reads results of schema {SCHEMA_VERSION} only (rerun the benchmark with this binary, or compare with the glassgrasp that wrote it)",
-                path.display()
-            ),
-            None => bail!("{}: no `schema_version` field: not a glassgrasp results file", path.display()),
-        }
+        let text = read_checked(path)?;
         serde_json::from_str(&text).with_context(|| format!("{}: not a glassgrasp results file", path.display()))
     }
 
@@ -514,21 +552,7 @@ mod tests {
     #[test]
     fn compare_flags_only_changes_worse_than_the_tolerance() {
         let row = |rate: f64| KindSummary { success_rate: Some(rate), ..summarise("truth", "mug", &[]) };
-        let results = |rate: f64| Results {
-            schema_version: SCHEMA_VERSION,
-            glassgrasp_version: "t".into(),
-            revision: "r".into(),
-            source_hash: "s".into(),
-            units: units(),
-            config: toml::from_str("name = \"t\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n").unwrap(),
-            config_hash: "h".into(),
-            shards: vec!["0/1".into()],
-            threads: 1,
-            wall_s: 0.0,
-            peak_memory_mb: 0.0,
-            scenes: Vec::new(),
-            summary: Summary { rows: vec![row(rate)], ..Default::default() },
-        };
+        let results = |rate: f64| Summary { rows: vec![row(rate)], ..Default::default() };
         let defaults = tolerances(&[]).unwrap();
         let c = compare(&results(0.8), &results(0.78), &defaults);
         assert_eq!(c.len(), 1);
@@ -540,6 +564,37 @@ mod tests {
         let strict = tolerances(&["success_rate=0.01".into()]).unwrap();
         assert!(compare(&results(0.8), &results(0.78), &strict)[0].regression, "2 points beyond a 1-point tolerance");
         assert!(compare(&results(0.8), &results(0.8), &strict).is_empty());
+    }
+
+    #[test]
+    fn a_baseline_with_config_keys_of_another_version_still_compares() {
+        let config: crate::config::BenchConfig =
+            toml::from_str("name = \"t\"\nmethods = [\"truth\"]\n[[scenes]]\npreset = \"tiny\"\nseeds = [1]\n").unwrap();
+        let summary = Summary { rows: vec![summarise("truth", "mug", &[])], ..Default::default() };
+        let results = Results {
+            schema_version: SCHEMA_VERSION,
+            glassgrasp_version: "t".into(),
+            revision: "r".into(),
+            source_hash: "s".into(),
+            units: units(),
+            config,
+            config_hash: "h".into(),
+            shards: vec!["0/1".into()],
+            threads: 1,
+            wall_s: 0.0,
+            peak_memory_mb: 0.0,
+            scenes: Vec::new(),
+            summary: summary.clone(),
+        };
+        let mut json = serde_json::to_value(&results).unwrap();
+        json["config"]["pose"]["polygon_significance"] = serde_json::json!(3.7);
+        let path = std::env::temp_dir().join(format!("gg-old-results-{}.json", std::process::id()));
+        std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+        let err = Results::load(&path).unwrap_err();
+        assert!(format!("{err:#}").contains("polygon_significance"), "{err:#}");
+        let read = ComparedResults::load(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!((read.config_name.as_str(), read.config_hash.as_str(), &read.summary), ("t", "h", &summary));
     }
 
     #[test]
