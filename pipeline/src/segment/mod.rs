@@ -21,10 +21,12 @@
 //!    LCCP's criterion with the oriented normals); otherwise they stay apart: two objects
 //!    touching each other, split where the surface turns concave.
 //! 5. The waiting base points join the object of the nearest grown point within [`BASE_REACH`]
-//!    in the footprint (normals are then estimated again over all kept points); objects with
-//!    concentric footprints of similar size are one (a noisy cloud splits a glass into its walls),
-//!    and points of one object inside another's footprint ring go to that one (a floater that
-//!    bridges two glasses carries part of one's wall into the other's region).
+//!    in the footprint (normals are then estimated again over all kept points); an object that
+//!    hangs (nothing of it reaches down to `base_height`: a mug's handle) joins the object it
+//!    touches; objects with concentric footprints of similar size are one (a noisy cloud splits
+//!    a glass into its walls), and points of one object inside another's footprint ring go to
+//!    that one (a floater that bridges two glasses carries part of one's wall into the other's
+//!    region).
 //! 6. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
 //!    are dropped and reported, except that an object whose footprint lies over desk the cloud
 //!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
@@ -560,11 +562,10 @@ fn reclaim_walls(objects: &mut [Vec<usize>], footprint: &[Vec2]) {
 /// `footprint` is indexed by the objects' members):
 /// - concentric: the centroid of one lies within half the smaller footprint radius of the
 ///   other's and the radii differ by at most 2×;
-/// - one ring: the union's ring ([`crate::circle::fit_footprint_ring`], the pose stage's fit,
-///   `RING_SECTORS` sectors) keeps at least 3/4 of the sectors with an RMS of at most 10 % of its
-///   radius, and at least 80 % of each object's points lie inside it (its radius plus 3 RMS, at
-///   least 6 mm). Two halves of a
-///   glass's wall, each an arc of the same circle, pass; two neighbours make a waisted contour,
+/// - one ring: the union is a clean ring ([`clean_ring`]: the pose stage's ring fit keeps at
+///   least 3/4 of the sectors with an RMS of at most 10 % of its radius), and at least 80 % of
+///   each object's points lie within its wall's reach. Two halves of a glass's wall, each an arc
+///   of the same circle, pass; two neighbours make a waisted contour,
 ///   and a blob of haze beside an object lies outside its ring. Objects of under 20 points are
 ///   left to the concentric test (the size filter drops them later). On the default scene's
 ///   NeRF cloud (def18) the halves of the cylindrical cup fit one ring at 7-10 % and every pair
@@ -575,12 +576,11 @@ fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
         (c, members.iter().map(|&i| footprint[i].distance(c)).fold(0.0, f32::max))
     };
     let one_ring = |a: &[usize], b: &[usize]| {
-        let union: Vec<Vec2> = a.iter().chain(b).map(|&i| footprint[i]).collect();
-        let Some(ring) = crate::circle::fit_footprint_ring(&union, RING_SECTORS, 0.9) else { return false };
-        let reach = ring.radius + (3.0 * ring.rms).max(0.006);
+        let union: Vec<usize> = a.iter().chain(b).copied().collect();
+        let Some((ring, reach)) = clean_ring(&union, footprint) else { return false };
         let inside =
             |m: &[usize]| m.iter().filter(|&&i| footprint[i].distance(ring.centre) <= reach).count() as f32 / m.len() as f32;
-        ring.inliers * 4 >= RING_SECTORS * 3 && ring.rms <= 0.1 * ring.radius && inside(a) >= 0.8 && inside(b) >= 0.8
+        inside(a) >= 0.8 && inside(b) >= 0.8
     };
     loop {
         let circles: Vec<(Vec2, f32)> = objects.iter().map(|m| circle(m)).collect();
