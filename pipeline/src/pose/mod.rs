@@ -275,18 +275,21 @@ fn classify(
     let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
     let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
     let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
-    let members_of =
-        |c: usize| -> Vec<usize> { protrusion.iter().filter(|(b, _)| cluster_of[*b] == c).map(|(_, i)| *i).collect() };
-    let hangs_like_a_handle = |c: usize| {
-        let mut hs: Vec<f32> = members_of(c).iter().map(|&i| heights[i]).collect();
+    let hangs_like_a_handle = |members: &[usize]| {
+        let mut hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
         hs.sort_by(f32::total_cmp);
         let quantile = |q: f32| hs[((hs.len() - 1) as f32 * q).round() as usize];
         quantile(0.9) - quantile(0.1) >= config.key_region_min_height_fraction * d_max
             && quantile(0.1) >= config.key_region_min_lift * d_max
     };
-    let handles: Vec<usize> = big.iter().copied().filter(|&c| hangs_like_a_handle(c)).collect();
+    // The members (indices into `fp`) of each big protrusion that hangs like a handle.
+    let handles: Vec<Vec<usize>> = big
+        .iter()
+        .map(|&c| protrusion.iter().filter(|(b, _)| cluster_of[*b] == c).map(|(_, i)| *i).collect::<Vec<usize>>())
+        .filter(|members| hangs_like_a_handle(members))
+        .collect();
     if ring_ok && handles.len() == 1 {
-        let pts: Vec<Vec2> = members_of(handles[0]).iter().map(|&i| fp[i] - ring.centre).collect();
+        let pts: Vec<Vec2> = handles[0].iter().map(|&i| fp[i] - ring.centre).collect();
         (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
     } else if big.len() == 1 {
         // One protrusion that is no handle (a floater at one height, haze on the desk) or a
@@ -495,6 +498,13 @@ mod tests {
         assert!(prismatic_old >= 10, "the amplitude floor alone called only {prismatic_old} of 20 prismatic");
     }
 
+    /// 80 footprint points 10–25 mm beyond a 30 mm ring about the origin, within ±0.1 rad of
+    /// `yaw` (random numbers of `seed`, draws `k`…`k + 79`).
+    fn protrusion_of_80(seed: u64, yaw: f32, k: u64) -> Vec<Vec2> {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..80).map(|i| Vec2::from_angle(yaw + 0.2 * (u(i + k, 0) - 0.5)) * (0.04 + 0.015 * u(i + k, 1))).collect()
+    }
+
     /// A protrusion of 80 points 10–25 mm beyond a 30 mm ring is a handle when its points span
     /// the height of one (30–70 mm of a 100 mm object), and not when they lie in one layer
     /// (40–43 mm: a NeRF floater), whose segment is then irregular.
@@ -505,7 +515,7 @@ mod tests {
         let u = |i: u64, d: u64| scenes::rng::uniform(3, &[i, d]);
         let mut fp = noisy_footprint(1, 900, 0.0005, |_| 0.03);
         let body = fp.len();
-        fp.extend((0..80).map(|i| Vec2::from_angle(1.0 + 0.2 * (u(i, 0) - 0.5)) * (0.04 + 0.015 * u(i, 1))));
+        fp.extend(protrusion_of_80(3, 1.0, 0));
         let heights = |lo: f32, hi: f32| -> Vec<f32> {
             (0..fp.len()).map(|i| if i < body { 0.1 * u(i as u64, 2) } else { lo + (hi - lo) * u(i as u64, 3) }).collect()
         };
@@ -526,11 +536,8 @@ mod tests {
         let u = |i: u64, d: u64| scenes::rng::uniform(4, &[i, d]);
         let mut fp = noisy_footprint(2, 900, 0.0005, |_| 0.03);
         let body = fp.len();
-        let bump = |yaw: f32, k: u64| -> Vec<Vec2> {
-            (0..80).map(|i| Vec2::from_angle(yaw + 0.2 * (u(i + k, 0) - 0.5)) * (0.04 + 0.015 * u(i + k, 1))).collect()
-        };
-        fp.extend(bump(1.0, 0));
-        fp.extend(bump(-2.0, 100));
+        fp.extend(protrusion_of_80(4, 1.0, 0));
+        fp.extend(protrusion_of_80(4, -2.0, 100));
         let heights: Vec<f32> = (0..fp.len())
             .map(|i| match i {
                 i if i < body => 0.1 * u(i as u64, 2),
