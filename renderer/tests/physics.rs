@@ -122,6 +122,52 @@ fn white_furnace_diffuse_white_and_clear_glass_render_to_the_environment_radianc
     assert!(view.mask.contains(&1) && view.mask.contains(&2));
 }
 
+/// Mean of a render over the pixels whose first surface is one of the glass instances.
+fn glass_mean(scene: &RenderScene, cam: &Camera, spp: u32, max_depth: u32) -> f32 {
+    let mut o = options(spp);
+    (o.max_depth, o.caustics) = (max_depth, renderer::CausticMode::Exact);
+    let (view, _) = render_view(scene, cam, 3, &o);
+    let glass: Vec<Vec3> = view.rgb.iter().zip(&view.mask).filter(|(_, m)| **m != 0).map(|(c, _)| *c).collect();
+    assert!(glass.len() > 500, "the glass must fill the view ({} pixels)", glass.len());
+    glass.iter().sum::<Vec3>().element_sum() / (3.0 * glass.len() as f32)
+}
+
+#[test]
+fn the_default_glassware_in_a_white_furnace_keeps_its_energy_when_paths_are_long_enough() {
+    // The default scene's four glasses, clear, alone under a uniform environment of 1: a path
+    // through lossless glass leaves with weight 1 whatever it does inside, so each pixel's
+    // expectation is 1 unless the path is cut short. Light in thin walls, stems and bases is
+    // guided by total internal reflection for dozens of bounces.
+    let resolved = SceneSpec::load("default").unwrap().resolve().unwrap();
+    let glass = |flat: bool| -> Vec<Instance> {
+        let glasses = resolved.objects.iter().filter_map(|o| match o.material {
+            Material::Dielectric { ior, .. } => Some((o, ior)),
+            _ => None,
+        });
+        glasses
+            .map(|(o, ior)| {
+                let mut mesh = o.world_mesh();
+                if flat {
+                    mesh.corner_normals.clear();
+                }
+                Instance { id: o.id, mesh, material: Material::glass(ior) }
+            })
+            .collect()
+    };
+    let cam = Camera::look_at("furnace", 80, 60, 0.75, Vec3::new(0.44, -0.12, 0.35), Vec3::new(0.0, 0.0, 0.04));
+    // Flat facets: exact energy conservation (standard error about 3e-4 here).
+    let flat = RenderScene::new(glass(true), &[], uniform_env(1.0)).unwrap();
+    let full = glass_mean(&flat, &cam, 256, scenes::limits::MAX_DEPTH);
+    assert!((full - 1.0).abs() < 1.5e-3, "flat glass at max depth {}: {full}", scenes::limits::MAX_DEPTH);
+    // A cap of 24 bounces (the old default, Mitsuba's figure in many scenes) loses percents.
+    let short = glass_mean(&flat, &cam, 256, 24);
+    assert!(short < 0.985, "24 bounces: {short}");
+    // The default cap with the meshes' shading normals (which do not conserve energy exactly).
+    let smooth = RenderScene::new(glass(false), &[], uniform_env(1.0)).unwrap();
+    let default = glass_mean(&smooth, &cam, 256, RenderSettings::default().max_depth);
+    assert!((default - 1.0).abs() < 5e-3, "default max depth, shading normals: {default}");
+}
+
 #[test]
 fn depth_of_a_plane_seen_by_a_tilted_camera_is_the_analytic_z_depth() {
     let plane = Instance { id: 0, mesh: box_mesh(Vec3::new(0.0, 0.0, -0.05), Vec3::new(2.0, 2.0, 0.05)), material: white() };

@@ -232,7 +232,9 @@ impl Desk {
 pub struct RenderSettings {
     /// Samples per pixel.
     pub spp: u32,
-    /// Maximum path length in bounces (≥ 16 so thick glass is crossed).
+    /// Maximum path length in scattering events (default 256: light guided through glass walls,
+    /// stems and bases by total internal reflection takes dozens of bounces; a cap of 24 left the
+    /// default scene's glass 2–7 % too dark, README § Renderer).
     pub max_depth: u32,
     /// Also write linear-light RGB EXR beside each PNG.
     pub write_linear_exr: bool,
@@ -254,7 +256,7 @@ impl RenderSettings {
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        RenderSettings { spp: 64, max_depth: 24, write_linear_exr: false }
+        RenderSettings { spp: 64, max_depth: 256, write_linear_exr: false }
     }
 }
 

@@ -60,9 +60,11 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 #[test]
 fn seeds_that_placed_before_give_the_same_scene_json_byte_for_byte() {
-    // FNV-1a of `glassgrasp scene --scene default --seed N` before layouts were retried.
+    // FNV-1a of `glassgrasp scene --scene default --seed N` before layouts were retried, when the
+    // preset's `render.max_depth` was 24 (the layout is what the hashes guard).
     for (seed, hash) in BEFORE_LAYOUT_RETRIES {
-        let scene = load_scene("default", Some(seed)).unwrap();
+        let mut scene = load_scene("default", Some(seed)).unwrap();
+        scene.render.max_depth = 24;
         let json = serde_json::to_string_pretty(&scene).unwrap();
         assert_eq!(fnv1a(json.as_bytes()), hash, "seed {seed} changed");
     }
