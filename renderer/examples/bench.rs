@@ -5,6 +5,7 @@
 //! cargo run --release -p renderer --example bench -- tumbler [SPP]           # Mitsuba-like reference scene
 //! cargo run --release -p renderer --example bench -- shadows default|tumbler [SPP]  # glass-shadow bias
 //! cargo run --release -p renderer --example bench -- noise default|studio|tumbler [SPP]  # noise per time
+//! cargo run --release -p renderer --example bench -- depth default|tumbler [SPP] [D1,D2,…]  # radiance per max depth
 //! ```
 //! The reference scene is a hollow glass tumbler on a checkered desk, one area light and the sky
 //! environment, 320×240, 64 spp, max depth 16 (the issue's Mitsuba 3 comparison).
@@ -23,6 +24,9 @@
 //! (a − b)² / 2 / (mean² + 0.01), its seconds, and the efficiency 1 / (relMSE × seconds) (higher is
 //! better; comparable between builds on the same machine). `studio` is the default scene under
 //! `Lighting::Studio`.
+//!
+//! `depth` renders the first view at each max depth (default: 512 spp; 24, 64, 256, 1024) and
+//! prints each object's mean radiance over its pixels: what path truncation takes from the glass.
 use glam::Vec3;
 use renderer::render::{RenderOptions, camera_key, render_view};
 use renderer::{CausticMode, RenderScene, integrator::RayCounts};
@@ -171,6 +175,37 @@ fn noise(which: &str, spp: u32) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// Mean linear radiance (RGB average) of each object's pixels in the first view of `which` at
+/// each max depth of `depths`, transparent shadows, `spp` samples (module doc).
+fn depth_series(which: &str, spp: u32, depths: &[u32]) -> Result<(), Box<dyn std::error::Error>> {
+    let (resolved, cameras, _, _) = bench_scene(which, &["1".into()])?;
+    let cam = &cameras[0];
+    let scene = RenderScene::from_resolved(&resolved)?;
+    for &depth in depths {
+        let mut o = RenderOptions::from_settings(&resolved.render, 7);
+        (o.spp, o.max_depth, o.clamp) = (spp, depth, 0.0);
+        let t = Instant::now();
+        let (view, rays) = render_view(&scene, cam, camera_key("depth", &cam.name), &o);
+        let secs = t.elapsed().as_secs_f64();
+        let means: Vec<String> = resolved
+            .objects
+            .iter()
+            .map(|obj| {
+                let px: Vec<Vec3> = view.rgb.iter().zip(&view.mask).filter(|(_, m)| **m == obj.id).map(|(c, _)| *c).collect();
+                format!("{} {:.4}", obj.name, px.iter().sum::<Vec3>().element_sum() / (3.0 * px.len().max(1) as f32))
+            })
+            .collect();
+        println!(
+            "{which} view {} at {spp} spp, max depth {depth}: {:.1} s, {} rays; {}",
+            cam.name,
+            secs,
+            rays.closest + rays.shadow,
+            means.join(", ")
+        );
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let which = args.first().map(String::as_str).unwrap_or("default");
@@ -178,6 +213,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let scene = args.get(1).map(String::as_str).unwrap_or("default");
         let spp = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1024);
         return shadow_bias(scene, spp);
+    }
+    if which == "depth" {
+        let scene = args.get(1).map(String::as_str).unwrap_or("default");
+        let spp = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(512);
+        let depths = args.get(3).map_or("24,64,256,1024", String::as_str);
+        let depths = depths.split(',').map(str::parse).collect::<Result<Vec<u32>, _>>()?;
+        return depth_series(scene, spp, &depths);
     }
     if which == "noise" {
         let scene = args.get(1).map(String::as_str).unwrap_or("default");
