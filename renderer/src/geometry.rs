@@ -236,16 +236,11 @@ impl WatertightRay {
         if dir[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let row = |pairs: [(usize, f32); 2]| {
-            let mut r = Vec3A::ZERO;
-            for (k, v) in pairs {
-                r[k] += v;
-            }
-            r
-        };
-        let sx = row([(kx, 1.0), (kz, -dir[kx] / dir[kz])]);
-        let sy = row([(ky, 1.0), (kz, -dir[ky] / dir[kz])]);
-        let sz = row([(kz, 1.0 / dir[kz]), (kx, 0.0)]);
+        let [dx, dy, dz] = [dir[kx], dir[ky], dir[kz]];
+        let (ex, ey, ez) = (Vec3A::AXES[kx], Vec3A::AXES[ky], Vec3A::AXES[kz]);
+        let sx = ex - (dx / dz) * ez;
+        let sy = ey - (dy / dz) * ez;
+        let sz = (1.0 / dz) * ez;
         WatertightRay { origin, sx, sy, sz }
     }
 
