@@ -159,7 +159,7 @@ fn the_default_glassware_in_a_white_furnace_keeps_its_energy_when_paths_are_long
     let flat = RenderScene::new(glass(true), &[], uniform_env(1.0)).unwrap();
     let full = glass_mean(&flat, &cam, 256, scenes::limits::MAX_DEPTH);
     assert!((full - 1.0).abs() < 1.5e-3, "flat glass at max depth {}: {full}", scenes::limits::MAX_DEPTH);
-    // A cap of 24 bounces (the old default, Mitsuba's figure in many scenes) loses percents.
+    // A cap of 24 bounces (the old default) loses percents.
     let short = glass_mean(&flat, &cam, 256, 24);
     assert!(short < 0.985, "24 bounces: {short}");
     // The default cap with the meshes' shading normals (which do not conserve energy exactly).

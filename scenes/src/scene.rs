@@ -234,7 +234,7 @@ pub struct RenderSettings {
     pub spp: u32,
     /// Maximum path length in scattering events (default 256: light guided through glass walls,
     /// stems and bases by total internal reflection takes dozens of bounces; a cap of 24 left the
-    /// default scene's glass 2–7 % too dark, README § Renderer).
+    /// default scene's glass 1–7 % too dark, README § Renderer).
     pub max_depth: u32,
     /// Also write linear-light RGB EXR beside each PNG.
     pub write_linear_exr: bool,
