@@ -49,8 +49,8 @@ def furnace_scene(scene: dict, max_depth: int, lift_mm: float) -> dict:
 
 
 def region_stats(a, b, region) -> tuple[float, float]:
-    """Mean of the two renders' luminance-free average (RGB mean) over `region` and its standard
-    error, from the per-pixel differences of the two."""
+    """Mean over `region` of the two renders' RGB average and its standard error, from the
+    per-pixel differences of the two."""
     import numpy as np
 
     x, y = a[region].mean(axis=-1), b[region].mean(axis=-1)
@@ -79,13 +79,15 @@ def main() -> None:
     scene_dir = out / "scene"
     compare.run([str(gg), "scene", "--scene", str(out / "spec.toml"), "--out", str(scene_dir), "--force"])
     base = json.loads((scene_dir / "scene.json").read_text())
+    scenes = {depth: furnace_scene(base, depth, args.lift_mm) for depth in depths}
+    for depth, scene in scenes.items():
+        (scene_dir / f"furnace_{depth}.json").write_text(json.dumps(scene, indent=2))
+    # The uniform environment as the lat-long map Mitsuba reads (the same at every depth).
+    sky_exr = out / "uniform.exr"
+    compare.run([str(sky_bin), str(scene_dir / f"furnace_{depths[0]}.json"), str(sky_exr), "256"])
     results = []
-    for depth in depths:
-        scene = furnace_scene(base, depth, args.lift_mm)
+    for depth, scene in scenes.items():
         scene_json = scene_dir / f"furnace_{depth}.json"
-        scene_json.write_text(json.dumps(scene, indent=2))
-        sky_exr = out / "uniform.exr"
-        compare.run([str(sky_bin), str(scene_json), str(sky_exr), "256"])
         ours = [compare.render_ours(gg, scene_json, out / f"ours_{depth}_{seed}", args.spp, seed, True, args.threads)[0]
                 for seed in (1, 2)]
         mask = np.array(Image.open(out / f"ours_{depth}_1" / "panoramic" / "mask" / "view_000.png")).astype(np.int64)
