@@ -318,6 +318,7 @@ mod tests {
             segment: 0,
             class: pipeline::pose::SymmetryClass::KeyRegion,
             ring: pipeline::circle::Circle { centre: glam::Vec2::ZERO, radius: 0.04, rms: 0.0, inliers: 0 },
+            wall: None,
             position: Vec3::new(t.x + 0.003, t.y - 0.004, 0.0),
             up: Vec3::Z,
             height: mug.shape.height() + 0.002,

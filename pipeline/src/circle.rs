@@ -162,6 +162,182 @@ pub fn fit_footprint_ring(fp: &[Vec2], bins: usize, quantile: f32) -> Option<Cir
     Some(ring)
 }
 
+/// The circle through three points, `None` when they are (nearly) collinear.
+fn circumcircle(a: Vec2, b: Vec2, c: Vec2) -> Option<(Vec2, f32)> {
+    let (a, b, c) = (a.as_dvec2(), b.as_dvec2(), c.as_dvec2());
+    let (ab, ac) = (b - a, c - a);
+    let d = 2.0 * ab.perp_dot(ac);
+    if d.abs() < 1e-14 {
+        return None;
+    }
+    let u = DVec2::new(
+        ac.y * ab.length_squared() - ab.y * ac.length_squared(),
+        ab.x * ac.length_squared() - ac.x * ab.length_squared(),
+    ) / d;
+    Some(((a + u).as_vec2(), u.length() as f32))
+}
+
+/// How [`fit_annulus`] searches (lengths in m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnnulusSearch {
+    /// Half width of the annulus that counts a point as on the circle, m.
+    pub half_width: f32,
+    /// Smallest and largest radius tried, m.
+    pub radius: [f32; 2],
+    /// Circles tried (each through three points drawn at random).
+    pub iterations: usize,
+    /// Points that score each circle at most (a fixed random subset of the input).
+    pub score_points: usize,
+    /// Share of the points, the densest in the footprint, that the circles are drawn through.
+    pub pool_fraction: f32,
+    /// Seed of the draws.
+    pub seed: u64,
+}
+
+impl Default for AnnulusSearch {
+    /// 2.5 mm half width, radii 15–80 mm (the glassware, cans and their kin), 2000 circles
+    /// through the densest fifth of the points, scored on 4000 points.
+    fn default() -> Self {
+        AnnulusSearch {
+            half_width: 0.0025,
+            radius: [0.015, 0.08],
+            iterations: 2000,
+            score_points: 4000,
+            pool_fraction: 0.2,
+            seed: 0,
+        }
+    }
+}
+
+/// The `fraction` of `points` (at least three, or all) with the most neighbours in the 3 × 3
+/// cells of `cell` m around their own, densest first.
+fn densest(points: &[Vec2], cell: f32, fraction: f32) -> Vec<Vec2> {
+    let key = |p: &Vec2| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+    let mut counts: std::collections::HashMap<(i64, i64), usize> = std::collections::HashMap::new();
+    for p in points {
+        *counts.entry(key(p)).or_default() += 1;
+    }
+    let mut density: Vec<(usize, usize)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (x, y) = key(p);
+            let around = (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (x + dx, y + dy))).filter_map(|c| counts.get(&c)).sum();
+            (around, i)
+        })
+        .collect();
+    density.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    let keep = ((points.len() as f32 * fraction).ceil() as usize).clamp(3.min(points.len()), points.len());
+    density[..keep].iter().map(|&(_, i)| points[i]).collect()
+}
+
+/// The circle that the most footprint points lie on (desk frame, m): RANSAC over circles through
+/// three of the densest points (the `pool_fraction` with the most neighbours within about
+/// `half_width`: a wall stacks its points from every height onto its annulus, haze spreads
+/// them), the best refined by a geometric fit to its inliers and counted again. The
+/// vertical wall of a glass, a cup or a can projects onto P_desk as a thin annulus at every
+/// height, while haze around it spreads, so this finds the wall where a fit through the
+/// footprint's outer contour is pulled out by the haze. `rms` and `inliers` are those of the
+/// points within `half_width` of the returned circle; `None` for fewer than three points or when
+/// no circle within the radius range has three points on it.
+pub fn fit_annulus(points: &[Vec2], search: &AnnulusSearch) -> Option<Circle> {
+    let n = points.len();
+    if n < 3 {
+        return None;
+    }
+    let draw = |a: u64, b: u64, n: usize| ((scenes::rng::uniform(search.seed, &[a, b]) as f64 * n as f64) as usize).min(n - 1);
+    let scored: Vec<Vec2> = if n <= search.score_points {
+        points.to_vec()
+    } else {
+        (0..search.score_points).map(|i| points[draw(1, i as u64, n)]).collect()
+    };
+    let pool = densest(points, search.half_width, search.pool_fraction);
+    let on = |pts: &[Vec2], c: Vec2, r: f32| pts.iter().filter(|p| (p.distance(c) - r).abs() <= search.half_width).count();
+    let mut best: Option<(usize, Vec2, f32)> = None;
+    for it in 0..search.iterations as u64 {
+        let [a, b, c] = [0, 1, 2].map(|k| pool[draw(2, 3 * it + k, pool.len())]);
+        let Some((centre, r)) = circumcircle(a, b, c) else { continue };
+        if !(search.radius[0]..=search.radius[1]).contains(&r) {
+            continue;
+        }
+        let count = on(&scored, centre, r);
+        if best.is_none_or(|(n_best, _, _)| count > n_best) {
+            best = Some((count, centre, r));
+        }
+    }
+    let (_, centre, r) = best?;
+    let mut circle = Circle { centre, radius: r, rms: 0.0, inliers: 0 };
+    for _ in 0..3 {
+        let inliers: Vec<Vec2> =
+            points.iter().copied().filter(|p| (p.distance(circle.centre) - circle.radius).abs() <= search.half_width).collect();
+        if inliers.len() < 3 {
+            return None;
+        }
+        match refine_geometric(&inliers, circle, 20) {
+            Some(c) if (search.radius[0]..=search.radius[1]).contains(&c.radius) => circle = c,
+            _ => break,
+        }
+    }
+    let inliers: Vec<Vec2> =
+        points.iter().copied().filter(|p| (p.distance(circle.centre) - circle.radius).abs() <= search.half_width).collect();
+    (inliers.len() >= 3).then(|| with_stats(&inliers, circle.centre.as_dvec2(), circle.radius as f64))
+}
+
+/// Share of `bins` sectors about `circle`'s centre that hold at least one of `points` within
+/// `half_width` of it: how much of a ring the points cover (1 for a whole wall).
+pub fn annulus_coverage(points: &[Vec2], circle: &Circle, half_width: f32, bins: usize) -> f32 {
+    let mut hit = vec![false; bins];
+    for p in points {
+        if (p.distance(circle.centre) - circle.radius).abs() <= half_width {
+            hit[sector(*p - circle.centre, bins)] = true;
+        }
+    }
+    hit.iter().filter(|h| **h).count() as f32 / bins as f32
+}
+
+/// Sectors that [`fit_wall_ring`]'s coverage is counted in.
+pub const WALL_SECTORS: usize = 36;
+/// Share of [`WALL_SECTORS`] a wall ring's points must cover.
+pub const WALL_MIN_COVERAGE: f32 = 0.75;
+/// How many times the points of the band beside it (as wide, 5–10 mm outside) a wall ring's
+/// annulus must hold.
+pub const WALL_MIN_CONTRAST: f32 = 1.3;
+/// Share of the footprint's height (its highest point) that the heights of a wall ring's points
+/// must span, from their 10th to their 90th percentile.
+pub const WALL_MIN_HEIGHT_SPAN: f32 = 0.3;
+
+/// The ring of a vertical wall in a footprint (desk frame, m; `heights`, m above the desk, one
+/// per point): the circle that the most points lie on ([`fit_annulus`] with
+/// [`AnnulusSearch::default`]), when
+/// - its points cover [`WALL_MIN_COVERAGE`] of the sectors around it,
+/// - its annulus holds [`WALL_MIN_CONTRAST`] times the points of an equal band just outside it,
+/// - and its points' heights span [`WALL_MIN_HEIGHT_SPAN`] of the footprint's height: a wall
+///   stands, a face (a box's top) lies at one height;
+///
+/// `None` for fewer than 20 points or `heights` not one per point. A wall projects onto one
+/// annulus from every height, so even a NeRF's fuzzy glass walls stand out of the haze around
+/// them (1.5–2.6× the band beside them on the default preset's seeds 1–4; a true cloud's walls
+/// 4–4000×).
+pub fn fit_wall_ring(points: &[Vec2], heights: &[f32]) -> Option<Circle> {
+    if points.len() < 20 || heights.len() != points.len() {
+        return None;
+    }
+    let search = AnnulusSearch::default();
+    let ring = fit_annulus(points, &search)?;
+    let w = search.half_width;
+    let offset = |p: &Vec2| p.distance(ring.centre) - ring.radius;
+    let beside = points.iter().filter(|p| offset(p) > 2.0 * w && offset(p) <= 4.0 * w).count();
+    let coverage = annulus_coverage(points, &ring, w, WALL_SECTORS);
+    let mut on: Vec<f32> = points.iter().zip(heights).filter(|(p, _)| offset(p).abs() <= w).map(|(_, h)| *h).collect();
+    on.sort_by(f32::total_cmp);
+    let top = heights.iter().copied().fold(0.0f32, f32::max);
+    let span = on[(on.len() - 1) * 9 / 10] - on[(on.len() - 1) / 10];
+    (coverage >= WALL_MIN_COVERAGE
+        && ring.inliers as f32 >= WALL_MIN_CONTRAST * beside as f32
+        && span >= WALL_MIN_HEIGHT_SPAN * top)
+        .then_some(ring)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,5 +362,62 @@ mod tests {
         let (c, mask) = fit_robust(&pts, 3.0, 0.0005, 5).unwrap();
         assert!(c.centre.length() < 1e-4 && (c.radius - 0.035).abs() < 1e-4, "{c:?}");
         assert!(mask[..200].iter().all(|m| *m) && mask[205..].iter().all(|m| !*m));
+    }
+
+    /// `n` points scattered uniformly by ±`spread` m about a circle (random numbers of `seed`).
+    fn fuzzy_circle(centre: Vec2, radius: f32, spread: f32, n: u64, seed: u64) -> Vec<Vec2> {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..n).map(|i| centre + Vec2::from_angle(TAU * u(i, 0)) * (radius + spread * (2.0 * u(i, 1) - 1.0))).collect()
+    }
+
+    /// `n` points uniform in the rectangle from `lo` to `hi` (random numbers of `seed`).
+    fn uniform_rect(lo: Vec2, hi: Vec2, n: u64, seed: u64) -> Vec<Vec2> {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..n).map(|i| lo + (hi - lo) * Vec2::new(u(i, 0), u(i, 1))).collect()
+    }
+
+    /// `n` heights uniform in [`lo`, `hi`) m (random numbers of `seed`).
+    fn uniform_heights(lo: f32, hi: f32, n: usize, seed: u64) -> Vec<f32> {
+        (0..n as u64).map(|i| lo + (hi - lo) * scenes::rng::uniform(seed, &[i])).collect()
+    }
+
+    /// A wall (600 points within ±2 mm of a 40 mm circle, 0–100 mm high) in a sheet of haze of 13
+    /// times as many points (0–60 mm high) spread to one side of it, as a NeRF's fog around a mug
+    /// at the scene's edge: the contour fit follows the sheet's outline, the wall ring finds the
+    /// wall.
+    #[test]
+    fn the_wall_ring_finds_a_wall_in_haze_where_the_contour_ring_follows_the_haze() {
+        let c = Vec2::new(0.1, -0.05);
+        let mut fp = fuzzy_circle(c, 0.04, 0.002, 600, 1);
+        fp.extend(uniform_rect(c + Vec2::new(-0.06, -0.1), c + Vec2::new(0.16, 0.1), 8000, 2));
+        let mut heights = uniform_heights(0.0, 0.1, 600, 3);
+        heights.extend(uniform_heights(0.0, 0.06, 8000, 4));
+        let contour_ring = fit_footprint_ring(&fp, 90, 0.9).unwrap();
+        assert!(contour_ring.centre.distance(c) > 0.01, "{contour_ring:?}");
+        let wall = fit_wall_ring(&fp, &heights).expect("a wall ring");
+        assert!(wall.centre.distance(c) < 0.001 && (wall.radius - 0.04).abs() < 0.001, "{wall:?}");
+        // Without the haze it is the same wall, to a fraction of a millimetre.
+        let alone = fit_wall_ring(&fp[..600], &heights[..600]).unwrap();
+        assert!(alone.centre.distance(c) < 5e-4 && (alone.radius - 0.04).abs() < 5e-4, "{alone:?}");
+    }
+
+    /// A face (a box's top, 60 mm square, filled, at 80 mm) has no wall ring, though circles fit
+    /// inside it with an empty band beside them: its points lie at one height. Nor has half a
+    /// wall (too few sectors), nor a footprint of under 20 points or without a height per point.
+    #[test]
+    fn a_face_or_half_a_wall_has_no_wall_ring() {
+        let top = uniform_rect(Vec2::splat(-0.03), Vec2::splat(0.03), 3000, 5);
+        assert_eq!(fit_wall_ring(&top, &uniform_heights(0.079, 0.081, 3000, 6)), None);
+        // The same points standing as a column of haze 0–80 mm high do show a ring: what rejects
+        // the face is its height, not its outline.
+        assert!(fit_wall_ring(&top, &uniform_heights(0.0, 0.08, 3000, 6)).is_some());
+        let half: Vec<Vec2> = fuzzy_circle(Vec2::ZERO, 0.04, 0.001, 1200, 7).into_iter().filter(|p| p.y > 0.0).collect();
+        assert_eq!(fit_wall_ring(&half, &uniform_heights(0.0, 0.1, half.len(), 8)), None);
+        let few = fuzzy_circle(Vec2::ZERO, 0.04, 0.0, 19, 9);
+        assert_eq!(fit_wall_ring(&few, &uniform_heights(0.0, 0.1, 19, 10)), None);
+        let ring = fuzzy_circle(Vec2::ZERO, 0.04, 0.001, 100, 11);
+        assert_eq!(fit_wall_ring(&ring, &uniform_heights(0.0, 0.1, 99, 12)), None);
+        assert!(fit_wall_ring(&ring, &uniform_heights(0.0, 0.1, 100, 12)).is_some());
+        assert_eq!(fit_annulus(&[Vec2::ZERO, Vec2::X], &AnnulusSearch::default()), None);
     }
 }

@@ -18,6 +18,15 @@
 //! the inner wall); a robust circle ([`crate::circle::fit_robust`]: Kåsa, geometric refinement,
 //! rejection beyond 3 σ) is fitted to the contour, and the sampling repeats around the new
 //! centre. Sectors holding a protrusion are rejected by the fit, so a handle does not bias it.
+//!
+//! # Wall ring and key region
+//! A NeRF's glass walls are lumpy and wrapped in haze, which pull the contour out (a mug's
+//! contour ring 6 mm too wide and 12 % rough on the default preset's seed 1). Where the
+//! footprint holds the annulus of a vertical wall ([`crate::circle::fit_wall_ring`]), the key
+//! region is sought about that instead: protrusion points lie farther out than the contour's
+//! typical offset from the wall ([`PoseConfig::wall_margin_sigmas`]), and a handle is the
+//! protrusion that is narrow, lifted off the desk, tall and far enough out
+//! (`key_region_*` fields), or the largest such by [`PoseConfig::key_region_dominance`].
 use crate::circle::{Circle, contour, fit_footprint_ring, sector};
 use crate::error::{PipelineError, Result};
 use crate::segment::{DeskPlane, Segment};
@@ -44,20 +53,40 @@ pub struct PoseConfig {
     /// … and at least this many points (default 15) …
     pub protrusion_min_points: usize,
     /// … and when its points' heights, from their 10th to their 90th percentile, span at least
-    /// this fraction of `d_max` (default 0.15). A handle joins the body at two points
-    /// `handle_span` apart (35–80 mm on the sampled mugs: at least 0.22 of their height over the
-    /// 10–90 % range); a layer of haze at one height is no handle (on the default scene's NeRF
-    /// cloud, a floater between two cups spans 0.06 of the prismatic cup's height, the mug's
-    /// handle 0.42 of the mug's).
+    /// this fraction of `d_max` (default 0.25). A handle joins the body at two points
+    /// `handle_span` apart (35–80 mm on the sampled mugs: at least 0.3 of their height over the
+    /// 10–90 % range; the true clouds' handles of seeds 1–4 span 0.44–0.55, the NeRF clouds'
+    /// 0.40–0.70); a layer of haze at one height is no handle (on the default preset's NeRF
+    /// clouds, floaters and lumps on a prismatic cup's corners span 0.06–0.17).
     pub key_region_min_height_fraction: f32,
-    /// … and when the 10th percentile of its points' heights lies at least this fraction of
+    /// … and when the 25th percentile of its points' heights lies at least this fraction of
     /// `d_max` above the desk (default 0.2): a handle hangs from the body (the sampled mugs'
     /// handles start at 0.1 of the height or more), while haze that clings to a wall stands on
-    /// the desk. Measured: the true clouds' handles (seeds 1–3) at 0.28–0.33, the NeRF clouds'
-    /// handles (seeds 1, 2) at 0.29 and 0.33, their wall-side haze at 0.05–0.15. Of several
-    /// protrusions, the one that passes both height tests is the key region; the others are
-    /// haze.
+    /// the desk. The 25th, not a lower percentile, because a NeRF's haze on the desk also lies
+    /// under the handle. Measured on seeds 1–4 of the default preset: the true clouds' handles at
+    /// 0.37–0.40, the NeRF clouds' (seeds 1, 2) at 0.36 and 0.37, their wall-side haze at
+    /// 0.05–0.11.
     pub key_region_min_lift: f32,
+    /// … and when the median distance of its points out of the ring is at least this, m
+    /// (default 0.015): a handle reaches 20–35 mm out of the wall (its points' median at
+    /// 19–22 mm on the true clouds of seeds 1–4, 19 mm on the NeRF clouds), while a NeRF's lumps
+    /// on a cup's wall stand out 9–13 mm.
+    pub key_region_min_reach: f32,
+    /// … and when its sectors span at most this angle about the centre, degrees (default 90): a
+    /// handle, a tube 9–12 mm thick 20–35 mm out of the wall, spans 12–20° on the true clouds
+    /// and up to 56° on the NeRF clouds of seeds 1–4 of the default preset, while a skirt of
+    /// haze around the object spans a half-circle.
+    pub key_region_max_width_deg: f32,
+    /// Of several protrusions that pass the tests, the largest is the key region when it holds
+    /// at least this many times the points of the next (default 2); otherwise none is. On the
+    /// default preset's seed 1 the NeRF cloud's handle holds 2.2× the points of a lump of haze
+    /// on the far side of the mug.
+    pub key_region_dominance: f32,
+    /// About a wall ring, points farther out than the median offset of the footprint's contour
+    /// from the wall plus this many robust standard deviations of it (and `protrusion_margin` at
+    /// least) are protrusion points (default 2): a NeRF's glass wall scatters 5–15 mm out of its
+    /// annulus (a margin of 7–14 mm on seeds 1–4), a true cloud's lies on it (6 mm).
+    pub wall_margin_sigmas: f32,
     /// Fraction of the highest points ignored by `d_max` (stray points; default 0.002).
     pub height_trim: f32,
     /// Largest polygon side count tried for prismatic cups (default 12).
@@ -88,8 +117,12 @@ impl Default for PoseConfig {
             protrusion_margin: 0.006,
             protrusion_min_fraction: 0.01,
             protrusion_min_points: 15,
-            key_region_min_height_fraction: 0.15,
+            key_region_min_height_fraction: 0.25,
             key_region_min_lift: 0.2,
+            key_region_min_reach: 0.015,
+            key_region_max_width_deg: 90.0,
+            key_region_dominance: 2.0,
+            wall_margin_sigmas: 2.0,
             height_trim: 0.002,
             max_sides: 12,
             polygon_min_amplitude: 0.008,
@@ -182,7 +215,13 @@ pub struct ObjectPose {
     pub class: SymmetryClass,
     /// The ring fitted to the footprint's contour (desk frame, m).
     pub ring: Circle,
-    /// Base centre: the ring centre on P_desk, cloud frame, m.
+    /// The ring of the footprint's vertical wall, where it has one
+    /// ([`crate::circle::fit_wall_ring`]; desk frame, m): the circle a key region protrudes from.
+    /// `rms` and `inliers` are those of the points on its annulus.
+    #[serde(default)]
+    pub wall: Option<Circle>,
+    /// Base centre on P_desk, cloud frame, m: the contour ring's centre, or the wall ring's for a
+    /// key region whose contour ring is rougher than `ring_max_relative_rms`.
     pub position: Vec3,
     /// Up axis: the desk normal, cloud frame.
     pub up: Vec3,
@@ -229,15 +268,24 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
     }
     let bins = config.angular_bins.max(12);
     let ring = fit_ring(segment, bins, config)?;
+    let wall = crate::circle::fit_wall_ring(fp, &segment.heights);
     let height = trimmed_height(segment, config)?;
-    let (class, yaw, period, protrusion_points) = classify(fp, &segment.heights, height, &ring, bins, config);
-    let position = plane.from_footprint(ring.centre);
+    let (class, yaw, period, protrusion_points) = classify(fp, &segment.heights, height, &ring, wall.as_ref(), bins, config);
+    // The contour ring is the finer centre where it is clean (it follows the outer surface in
+    // every sector); a key region found about the wall ring of a rough contour is centred there.
+    let rough = ring.rms > config.ring_max_relative_rms * ring.radius;
+    let centre = match (class, wall) {
+        (SymmetryClass::KeyRegion, Some(w)) if rough => w.centre,
+        _ => ring.centre,
+    };
+    let position = plane.from_footprint(centre);
     let desk_rot = plane.cloud_from_desk.rotation;
     let rotation = (desk_rot * Quat::from_rotation_z(yaw.unwrap_or(0.0))).normalize();
     Ok(ObjectPose {
         segment: segment.id,
         class,
         ring,
+        wall,
         position,
         up: plane.normal,
         height,
@@ -262,36 +310,37 @@ fn fit_ring(segment: &Segment, bins: usize, config: &PoseConfig) -> Result<Circl
 }
 
 /// The symmetry class, yaw, yaw period and key-region point count of a footprint (with each
-/// point's height above the desk, m, and the object's height `d_max`) about its ring.
+/// point's height above the desk, m, and the object's height `d_max`) about its contour ring and
+/// its wall ring, if any. The key region is sought about the wall ring where there is one
+/// (protrusion points beyond [`wall_margin`]), else about the contour ring when that is clean;
+/// the polygon and revolute tests use the contour ring.
 fn classify(
     fp: &[Vec2],
     heights: &[f32],
     d_max: f32,
     ring: &Circle,
+    wall: Option<&Circle>,
     bins: usize,
     config: &PoseConfig,
 ) -> (SymmetryClass, Option<f32>, f32, usize) {
-    let (protrusion, cluster_of, clusters) = protrusion_clusters(fp, ring, bins, config);
+    let contour_reach = ring.radius + config.protrusion_margin.max(3.0 * ring.rms);
     let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
-    let big: Vec<usize> = (0..clusters.len()).filter(|&c| clusters[c] >= significant).collect();
+    let clusters = protrusion_clusters(fp, ring.centre, contour_reach, bins);
+    let big = clusters.iter().filter(|c| c.len() >= significant).count();
     let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
-    let hangs_like_a_handle = |members: &[usize]| {
-        let mut hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
-        hs.sort_by(f32::total_cmp);
-        let quantile = |q: f32| hs[((hs.len() - 1) as f32 * q).round() as usize];
-        quantile(0.9) - quantile(0.1) >= config.key_region_min_height_fraction * d_max
-            && quantile(0.1) >= config.key_region_min_lift * d_max
+    let (about, candidates) = match wall {
+        Some(w) => (w, protrusion_clusters(fp, w.centre, w.radius + wall_margin(fp, w, bins, config), bins)),
+        None if ring_ok => (ring, clusters.clone()),
+        None => (ring, Vec::new()),
     };
-    // The members (indices into `fp`) of each big protrusion that hangs like a handle.
-    let handles: Vec<Vec<usize>> = big
+    let handles: Vec<&Protrusion> = candidates
         .iter()
-        .map(|&c| protrusion.iter().filter(|(b, _)| cluster_of[*b] == c).map(|(_, i)| *i).collect::<Vec<usize>>())
-        .filter(|members| hangs_like_a_handle(members))
+        .filter(|c| c.len() >= significant && hangs_like_a_handle(c, fp, heights, d_max, about, bins, config))
         .collect();
-    if ring_ok && handles.len() == 1 {
-        let pts: Vec<Vec2> = handles[0].iter().map(|&i| fp[i] - ring.centre).collect();
+    if let Some(handle) = key_region(handles, config) {
+        let pts: Vec<Vec2> = handle.members.iter().map(|&i| fp[i] - about.centre).collect();
         (SymmetryClass::KeyRegion, Some(key_region_yaw(&pts)), TAU, pts.len())
-    } else if big.len() == 1 {
+    } else if big == 1 {
         // One protrusion that is no handle (a floater at one height, haze on the desk) or a
         // ring too rough to hold a key region.
         (SymmetryClass::Irregular, None, 0.0, 0)
@@ -303,36 +352,96 @@ fn classify(
                 let period = TAU / h.sides as f32;
                 (SymmetryClass::Prismatic { sides: h.sides }, Some(wrap(h.phase, period)), period, 0)
             }
-            Some(h) if !polygonal(&h) && ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
-            None if ring_ok && big.is_empty() => (SymmetryClass::Revolute, None, 0.0, 0),
+            Some(h) if !polygonal(&h) && ring_ok && big == 0 => (SymmetryClass::Revolute, None, 0.0, 0),
+            None if ring_ok && big == 0 => (SymmetryClass::Revolute, None, 0.0, 0),
             _ => (SymmetryClass::Irregular, None, 0.0, 0),
         }
     }
 }
 
-/// The footprint points outside the ring (as (sector, index into `fp`)), each sector's cluster
-/// (runs of occupied sectors on the circle; `usize::MAX` where none) and each cluster's point
-/// count.
-fn protrusion_clusters(
+/// How far out of a wall ring a footprint point must lie to protrude, m: the median offset of
+/// the footprint's contour (`contour_quantile`, `bins` sectors about the wall's centre) from the
+/// wall plus `wall_margin_sigmas` robust standard deviations (1.4826 × the median absolute
+/// deviation) of it, and `protrusion_margin` at least. A handle's few sectors do not move the
+/// median.
+fn wall_margin(fp: &[Vec2], wall: &Circle, bins: usize, config: &PoseConfig) -> f32 {
+    let mut offsets: Vec<f32> =
+        contour(fp, wall.centre, bins, config.contour_quantile).iter().map(|s| s.2 - wall.radius).collect();
+    if offsets.is_empty() {
+        return config.protrusion_margin;
+    }
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let m = median(&mut offsets);
+    let mut deviations: Vec<f32> = offsets.iter().map(|o| (o - m).abs()).collect();
+    let sigma = 1.4826 * median(&mut deviations);
+    config.protrusion_margin.max(m + config.wall_margin_sigmas * sigma)
+}
+
+/// A protrusion: footprint points beyond a ring's reach in a run of adjacent sectors.
+#[derive(Debug, Clone)]
+struct Protrusion {
+    /// Indices into the footprint.
+    members: Vec<usize>,
+    /// Sectors of the run.
+    sectors: usize,
+}
+
+impl Protrusion {
+    fn len(&self) -> usize {
+        self.members.len()
+    }
+}
+
+/// Whether a protrusion out of the ring `about` (m) hangs like a handle: the
+/// tests of [`PoseConfig`]'s `key_region_*` fields on its sectors (of `bins`), its points'
+/// heights (m above the desk, against `d_max`) and their distances out of the ring.
+fn hangs_like_a_handle(
+    p: &Protrusion,
     fp: &[Vec2],
-    ring: &Circle,
+    heights: &[f32],
+    d_max: f32,
+    about: &Circle,
     bins: usize,
     config: &PoseConfig,
-) -> (Vec<(usize, usize)>, Vec<usize>, Vec<usize>) {
-    let margin = config.protrusion_margin.max(3.0 * ring.rms);
-    let protrusion: Vec<(usize, usize)> = fp
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| p.distance(ring.centre) > ring.radius + margin)
-        .map(|(i, p)| (sector(*p - ring.centre, bins), i))
-        .collect();
+) -> bool {
+    let quantile = |mut v: Vec<f32>, q: f32| {
+        v.sort_by(f32::total_cmp);
+        v[((v.len() - 1) as f32 * q).round() as usize]
+    };
+    let hs: Vec<f32> = p.members.iter().map(|&i| heights[i]).collect();
+    let reach: Vec<f32> = p.members.iter().map(|&i| fp[i].distance(about.centre) - about.radius).collect();
+    p.sectors as f32 * 360.0 / bins as f32 <= config.key_region_max_width_deg
+        && quantile(hs.clone(), 0.9) - quantile(hs.clone(), 0.1) >= config.key_region_min_height_fraction * d_max
+        && quantile(hs, 0.25) >= config.key_region_min_lift * d_max
+        && quantile(reach, 0.5) >= config.key_region_min_reach
+}
+
+/// The key region among the protrusions that hang like handles: the only one, or the largest
+/// when it holds `key_region_dominance` times the points of the next.
+fn key_region<'a>(mut handles: Vec<&'a Protrusion>, config: &PoseConfig) -> Option<&'a Protrusion> {
+    handles.sort_by_key(|h| std::cmp::Reverse(h.len()));
+    match handles.as_slice() {
+        [only] => Some(*only),
+        [first, second, ..] if first.len() as f32 >= config.key_region_dominance * second.len() as f32 => Some(*first),
+        _ => None,
+    }
+}
+
+/// The protrusions of a footprint beyond `reach` (m) of `centre`: its points farther out, grouped
+/// by runs of occupied sectors (of `bins`) on the circle.
+fn protrusion_clusters(fp: &[Vec2], centre: Vec2, reach: f32, bins: usize) -> Vec<Protrusion> {
+    let protrusion: Vec<(usize, usize)> =
+        fp.iter().enumerate().filter(|(_, p)| p.distance(centre) > reach).map(|(i, p)| (sector(*p - centre, bins), i)).collect();
     let mut hist = vec![0usize; bins];
     for (b, _) in &protrusion {
         hist[*b] += 1;
     }
     // Runs of occupied sectors on the circle.
     let mut cluster_of = vec![usize::MAX; bins];
-    let mut clusters: Vec<usize> = Vec::new();
+    let mut clusters: Vec<Protrusion> = Vec::new();
     if let Some(start) = (0..bins).find(|&b| hist[b] == 0) {
         for step in 1..=bins {
             let b = (start + step) % bins;
@@ -342,17 +451,20 @@ fn protrusion_clusters(
             let prev = (b + bins - 1) % bins;
             if hist[prev] > 0 && cluster_of[prev] != usize::MAX {
                 cluster_of[b] = cluster_of[prev];
-                clusters[cluster_of[b]] += hist[b];
             } else {
                 cluster_of[b] = clusters.len();
-                clusters.push(hist[b]);
+                clusters.push(Protrusion { members: Vec::new(), sectors: 0 });
             }
+            clusters[cluster_of[b]].sectors += 1;
         }
     } else if !protrusion.is_empty() {
         cluster_of = vec![0; bins];
-        clusters.push(protrusion.len());
+        clusters.push(Protrusion { members: Vec::new(), sectors: bins });
     }
-    (protrusion, cluster_of, clusters)
+    for (b, i) in protrusion {
+        clusters[cluster_of[b]].members.push(i);
+    }
+    clusters
 }
 
 /// Key region: the yaw of the PCA axis of the protrusion points (relative to the ring centre),
@@ -481,7 +593,7 @@ mod tests {
         let floor_only = PoseConfig { polygon_contrast: 0.0, ..config.clone() };
         let radius = 0.03;
         let ring = Circle { centre: Vec2::ZERO, radius, rms: 0.001, inliers: 90 };
-        let class = |fp: &[Vec2], c: &PoseConfig| classify(fp, &vec![0.05; fp.len()], 0.1, &ring, c.angular_bins, c).0;
+        let class = |fp: &[Vec2], c: &PoseConfig| classify(fp, &vec![0.05; fp.len()], 0.1, &ring, None, c.angular_bins, c).0;
         let hexagon = |th: f32| {
             let sector = TAU / 6.0;
             radius * (sector / 2.0).cos() / (th.rem_euclid(sector) - sector / 2.0).cos()
@@ -519,10 +631,10 @@ mod tests {
         let heights = |lo: f32, hi: f32| -> Vec<f32> {
             (0..fp.len()).map(|i| if i < body { 0.1 * u(i as u64, 2) } else { lo + (hi - lo) * u(i as u64, 3) }).collect()
         };
-        let (class, yaw, _, points) = classify(&fp, &heights(0.03, 0.07), 0.1, &ring, 90, &config);
+        let (class, yaw, _, points) = classify(&fp, &heights(0.03, 0.07), 0.1, &ring, None, 90, &config);
         assert_eq!((class, points), (SymmetryClass::KeyRegion, 80));
         assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
-        let (class, yaw, _, _) = classify(&fp, &heights(0.04, 0.043), 0.1, &ring, 90, &config);
+        let (class, yaw, _, _) = classify(&fp, &heights(0.04, 0.043), 0.1, &ring, None, 90, &config);
         assert_eq!((class, yaw), (SymmetryClass::Irregular, None));
     }
 
@@ -545,11 +657,73 @@ mod tests {
                 i => 0.005 + 0.06 * u(i as u64, 3),
             })
             .collect();
-        let (class, yaw, _, points) = classify(&fp, &heights, 0.1, &ring, 90, &config);
+        let (class, yaw, _, points) = classify(&fp, &heights, 0.1, &ring, None, 90, &config);
         assert_eq!((class, points), (SymmetryClass::KeyRegion, 80));
         assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
         // Lift the haze off the desk like a second handle: two candidates, no key region.
         let lifted: Vec<f32> = heights.iter().enumerate().map(|(i, h)| if i >= body + 80 { h + 0.03 } else { *h }).collect();
-        assert_ne!(classify(&fp, &lifted, 0.1, &ring, 90, &config).0, SymmetryClass::KeyRegion);
+        assert_ne!(classify(&fp, &lifted, 0.1, &ring, None, 90, &config).0, SymmetryClass::KeyRegion);
+    }
+
+    /// `n` footprint points about the origin between the angles `yaw ± half_width` and the radii
+    /// `r0`…`r1`, with heights uniform in `h0`…`h1` (random numbers of `seed`).
+    fn blob(seed: u64, n: u64, yaw: f32, half_width: f32, r: [f32; 2], h: [f32; 2]) -> (Vec<Vec2>, Vec<f32>) {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..n)
+            .map(|i| {
+                let a = yaw + half_width * (2.0 * u(i, 0) - 1.0);
+                (Vec2::from_angle(a) * (r[0] + (r[1] - r[0]) * u(i, 1)), h[0] + (h[1] - h[0]) * u(i, 2))
+            })
+            .unzip()
+    }
+
+    /// A NeRF's mug: a fuzzy wall (radius 40 mm, its points 1 mm in to 8 mm out of it, 0–100 mm
+    /// high), a handle at yaw 1 rad 18–30 mm out of the wall (30–70 mm high) with haze on the
+    /// desk under it, a lump on the wall at yaw −2 rad (8–13 mm out, 20–90 mm high) and a ghost of
+    /// the handle at yaw 2.6 rad with `ghost` points. Returns the footprint and heights.
+    fn nerf_mug(ghost: u64) -> (Vec<Vec2>, Vec<f32>) {
+        let parts = [
+            blob(1, 1500, 0.0, std::f32::consts::PI, [0.039, 0.048], [0.0, 0.1]),
+            blob(2, 150, 1.0, 0.12, [0.058, 0.07], [0.03, 0.07]),
+            blob(3, 25, 1.0, 0.15, [0.045, 0.065], [0.0, 0.008]),
+            blob(4, 60, -2.0, 0.1, [0.048, 0.053], [0.02, 0.09]),
+            blob(5, ghost, 2.6, 0.12, [0.058, 0.068], [0.03, 0.07]),
+        ];
+        parts.into_iter().fold((Vec::new(), Vec::new()), |(mut f, mut h), (pf, ph)| {
+            f.extend(pf);
+            h.extend(ph);
+            (f, h)
+        })
+    }
+
+    /// About the wall ring, the handle of a NeRF's mug is its key region: the lump on the wall
+    /// reaches too little, the haze under the handle does not lift it off the desk, and a ghost
+    /// of under half its points is outvoted; a ghost of two thirds of its points leaves no key
+    /// region.
+    #[test]
+    fn the_handle_of_a_fuzzy_mug_is_its_key_region_about_the_wall_ring() {
+        let config = PoseConfig::default();
+        let classify_mug = |ghost: u64| {
+            let (fp, heights) = nerf_mug(ghost);
+            let ring = fit_footprint_ring(&fp, 90, config.contour_quantile).unwrap();
+            let wall = crate::circle::fit_wall_ring(&fp, &heights).expect("a wall ring");
+            assert!(wall.centre.length() < 0.002 && (wall.radius - 0.041).abs() < 0.003, "{wall:?}");
+            classify(&fp, &heights, 0.1, &ring, Some(&wall), 90, &config)
+        };
+        for ghost in [0, 60] {
+            let (class, yaw, _, points) = classify_mug(ghost);
+            assert_eq!(class, SymmetryClass::KeyRegion, "ghost of {ghost} points");
+            assert!(angle_difference(yaw.unwrap(), 1.0, TAU) < 0.05, "yaw {yaw:?}");
+            assert!((150..=175).contains(&points), "{points} key-region points");
+        }
+        assert_ne!(classify_mug(100).0, SymmetryClass::KeyRegion);
+        // The lump alone, however high it stands, reaches too little to be a handle.
+        let (fp, heights) = blob(1, 1500, 0.0, std::f32::consts::PI, [0.039, 0.048], [0.0, 0.1]);
+        let (lump, lump_h) = blob(4, 60, -2.0, 0.1, [0.048, 0.053], [0.02, 0.09]);
+        let fp: Vec<Vec2> = fp.into_iter().chain(lump).collect();
+        let heights: Vec<f32> = heights.into_iter().chain(lump_h).collect();
+        let ring = fit_footprint_ring(&fp, 90, config.contour_quantile).unwrap();
+        let wall = crate::circle::fit_wall_ring(&fp, &heights).unwrap();
+        assert_ne!(classify(&fp, &heights, 0.1, &ring, Some(&wall), 90, &config).0, SymmetryClass::KeyRegion);
     }
 }

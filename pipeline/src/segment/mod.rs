@@ -23,10 +23,13 @@
 //! 5. The waiting base points join the object of the nearest grown point within [`BASE_REACH`]
 //!    in the footprint (normals are then estimated again over all kept points); an object that
 //!    hangs (nothing of it reaches down to `base_height`: a mug's handle) joins the object it
-//!    touches; objects with concentric footprints of similar size are one (a noisy cloud splits
-//!    a glass into its walls), and points of one object inside another's footprint ring go to
-//!    that one (a floater that bridges two glasses carries part of one's wall into the other's
-//!    region).
+//!    touches; an object with a wall ring (a vertical wall's annulus in the footprint,
+//!    [`crate::circle::fit_wall_ring`]) loses its points more than `max_protrusion` out of it
+//!    (a skirt of NeRF fog that the growth joined to it); objects with concentric footprints of
+//!    similar size are one (a noisy cloud splits a glass into its walls), and so are two whose
+//!    one's base stands within the other's wall ring (a mug split into the side with its handle
+//!    and the rest); points of one object inside another's footprint ring go to that one (a
+//!    floater that bridges two glasses carries part of one's wall into the other's region).
 //! 6. Objects that do not touch P_desk or have fewer than `min_segment_points` points (noise)
 //!    are dropped and reported, except that an object whose footprint lies over desk the cloud
 //!    does not show (at most `max_desk_under` of its footprint's interior [`SHADOW_CELL`] cells
@@ -83,6 +86,11 @@ pub struct SegmentConfig {
     /// An object that does not touch P_desk is kept when at most this share of its
     /// footprint's cells hold desk points (its shadow hides the desk; default 0.2).
     pub max_desk_under: f32,
+    /// The farthest a part of an object reaches out of its wall ring in the footprint, m
+    /// (default 0.045): a mug's handle (20–30 mm and a 4.5–6 mm tube on the sampled mugs; real
+    /// mugs' handles reach 20–40 mm). Points of an object farther out of its wall are a skirt of
+    /// haze around it, and are cut off (step 5 of the [`crate::segment`] documentation).
+    pub max_protrusion: f32,
 }
 
 /// How far (in the desk plane, m) a base point below `base_height` may lie from an object's grown
@@ -108,6 +116,7 @@ impl Default for SegmentConfig {
             base_height: 0.015,
             min_segment_points: 150,
             max_desk_under: 0.2,
+            max_protrusion: 0.045,
         }
     }
 }
@@ -263,7 +272,8 @@ pub fn segment_scene(cloud: &PointCloud, config: &SegmentConfig) -> Result<Segme
     let n_grown = grown.indices.len();
     let grown = if bases.is_empty() { grown } else { join_bases(cloud, &plane, config, &bases, &grown, &mut objects)? };
     attach_hanging_parts(&mut objects, &graph, &grown.heights, n_grown, config.base_height, config.min_links);
-    merge_concentric(&mut objects, &grown.footprint);
+    trim_skirts(&mut objects, &grown.footprint, &grown.heights, config.max_protrusion);
+    merge_concentric(&mut objects, &grown.footprint, &grown.heights, config.contact_height);
     reclaim_walls(&mut objects, &grown.footprint);
     let desk_cells: HashSet<(i64, i64)> =
         out.desk_indices.iter().map(|&i| shadow_cell(out.plane.footprint(cloud.points[i]))).collect();
@@ -557,9 +567,35 @@ fn reclaim_walls(objects: &mut [Vec<usize>], footprint: &[Vec2]) {
     }
 }
 
+/// The wall ring of an object's points ([`crate::circle::fit_wall_ring`] of their footprints and
+/// heights).
+fn wall_ring(members: &[usize], footprint: &[Vec2], heights: &[f32]) -> Option<crate::circle::Circle> {
+    let points: Vec<Vec2> = members.iter().map(|&i| footprint[i]).collect();
+    let hs: Vec<f32> = members.iter().map(|&i| heights[i]).collect();
+    crate::circle::fit_wall_ring(&points, &hs)
+}
+
+/// Cuts the skirts of haze off the objects (`footprint` and `heights` are indexed by the objects'
+/// members, desk frame, m): where an object has a wall ring ([`crate::circle::fit_wall_ring`]),
+/// its points more than `max_protrusion` beyond the wall leave it. Nothing of a glass, a cup or a can stands that far
+/// out of its wall (a mug's handle reaches 20–35 mm), but a NeRF's fog at the edge of the scene,
+/// 1–8 cm high, spreads 10 cm and more over the desk and the region growing joins it to the
+/// object it surrounds. Objects without a wall ring (a box) keep their points. Returns the
+/// number of points cut.
+fn trim_skirts(objects: &mut [Vec<usize>], footprint: &[Vec2], heights: &[f32], max_protrusion: f32) -> usize {
+    let mut cut = 0;
+    for members in objects.iter_mut() {
+        let Some(ring) = wall_ring(members, footprint, heights) else { continue };
+        let before = members.len();
+        members.retain(|&i| footprint[i].distance(ring.centre) <= ring.radius + max_protrusion);
+        cut += before - members.len();
+    }
+    cut
+}
+
 /// Merges objects that must be one (two objects cannot stand in one place; a noisy cloud splits
-/// a glass into its walls or halves), by either of two tests on their footprints (desk frame, m;
-/// `footprint` is indexed by the objects' members):
+/// a glass into its walls or halves), by any of three tests on their footprints (desk frame, m;
+/// `footprint` and `heights` are indexed by the objects' members):
 /// - concentric: the centroid of one lies within half the smaller footprint radius of the
 ///   other's and the radii differ by at most 2×;
 /// - one ring: the union is a clean ring ([`clean_ring`]: the pose stage's ring fit keeps at
@@ -569,8 +605,14 @@ fn reclaim_walls(objects: &mut [Vec<usize>], footprint: &[Vec2]) {
 ///   and a blob of haze beside an object lies outside its ring. Objects of under 20 points are
 ///   left to the concentric test (the size filter drops them later). On the default scene's
 ///   NeRF cloud (def18) the halves of the cylindrical cup fit one ring at 7-10 % and every pair
-///   of neighbours at 13 % or worse (or fails the sector or inside tests).
-fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
+///   of neighbours at 13 % or worse (or fails the sector or inside tests);
+/// - one base: at least 80 % of one object's base (its points up to `contact_height`, 20 at
+///   least) stands within the other's wall ([`crate::circle::fit_wall_ring`], its radius plus
+///   [`BASE_REACH`]).
+///   A NeRF's mug wall can split between the side that carries the handle and the rest, each
+///   standing on the desk; the first's base is a stretch of the second's wall (seed 2 of the
+///   default preset), while a neighbour stands a layout clearance (15 mm) away.
+fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2], heights: &[f32], contact_height: f32) {
     let circle = |members: &[usize]| {
         let c = members.iter().map(|&i| footprint[i]).sum::<Vec2>() / members.len().max(1) as f32;
         (c, members.iter().map(|&i| footprint[i].distance(c)).fold(0.0, f32::max))
@@ -582,6 +624,13 @@ fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
             |m: &[usize]| m.iter().filter(|&&i| footprint[i].distance(ring.centre) <= reach).count() as f32 / m.len() as f32;
         inside(a) >= 0.8 && inside(b) >= 0.8
     };
+    let base_within = |base_of: &[usize], wall: &Option<crate::circle::Circle>| {
+        let Some(w) = wall else { return false };
+        let base: Vec<Vec2> = base_of.iter().filter(|&&i| heights[i] <= contact_height).map(|&i| footprint[i]).collect();
+        base.len() >= 20
+            && base.iter().filter(|f| f.distance(w.centre) <= w.radius + BASE_REACH).count() as f32 >= 0.8 * base.len() as f32
+    };
+    let mut walls: Vec<Option<crate::circle::Circle>> = objects.iter().map(|m| wall_ring(m, footprint, heights)).collect();
     loop {
         let circles: Vec<(Vec2, f32)> = objects.iter().map(|m| circle(m)).collect();
         let pair = (0..objects.len()).flat_map(|a| (a + 1..objects.len()).map(move |b| (a, b))).find(|&(a, b)| {
@@ -589,10 +638,13 @@ fn merge_concentric(objects: &mut Vec<Vec<usize>>, footprint: &[Vec2]) {
             let d = ca.distance(cb);
             (d < 0.5 * ra.min(rb) && ra.max(rb) <= 2.0 * ra.min(rb))
                 || (d < ra + rb && objects[a].len().min(objects[b].len()) >= 20 && one_ring(&objects[a], &objects[b]))
+                || (d < ra + rb && (base_within(&objects[b], &walls[a]) || base_within(&objects[a], &walls[b])))
         });
         let Some((a, b)) = pair else { break };
         let moved = objects.swap_remove(b);
+        walls.swap_remove(b);
         objects[a].extend(moved);
+        walls[a] = wall_ring(&objects[a], footprint, heights);
     }
 }
 
@@ -711,5 +763,71 @@ mod tests {
         let mut objects = vec![few.clone(), (n_a..footprint.len()).collect()];
         reclaim_walls(&mut objects, &footprint);
         assert_eq!(objects[0], few);
+    }
+
+    /// `n` heights uniform in [`lo`, `hi`) m (random numbers of `seed`).
+    fn heights_between(lo: f32, hi: f32, n: usize, seed: u64) -> Vec<f32> {
+        (0..n as u64).map(|i| lo + (hi - lo) * scenes::rng::uniform(seed, &[i])).collect()
+    }
+
+    /// `n` points between the radii `r0` and `r1` about `c` and the angles `from` and `to`
+    /// (random numbers of `seed`).
+    fn sector_points(c: Vec2, r0: f32, r1: f32, from: f32, to: f32, n: usize, seed: u64) -> Vec<Vec2> {
+        let u = |i: u64, d: u64| scenes::rng::uniform(seed, &[i, d]);
+        (0..n as u64).map(|i| c + Vec2::from_angle(from + (to - from) * u(i, 0)) * (r0 + (r1 - r0) * u(i, 1))).collect()
+    }
+
+    #[test]
+    fn a_skirt_of_haze_is_cut_off_a_glass_and_its_handle_stays() {
+        // A mug: a wall of radius 35 mm (0–100 mm high), a handle at +x reaching 10–28 mm out of
+        // it (30–70 mm high), and a sheet of haze 0–60 mm high on its −x side from the wall out
+        // to 120 mm, three times the wall's points. A box (a filled top, no wall) stands apart.
+        let c = Vec2::new(0.05, 0.02);
+        let mut footprint = arc(c, 0.035, 0.0, TAU, 600, 0.002, 1);
+        let mut heights = heights_between(0.0, 0.1, 600, 2);
+        footprint.extend(sector_points(c, 0.045, 0.063, -0.15, 0.15, 80, 3));
+        heights.extend(heights_between(0.03, 0.07, 80, 4));
+        let haze_from = footprint.len();
+        footprint.extend(sector_points(c, 0.036, 0.12, 0.6 * TAU / 2.0, 1.4 * TAU / 2.0, 1800, 5));
+        heights.extend(heights_between(0.0, 0.06, 1800, 6));
+        let n_mug = footprint.len();
+        let u = |i: u64, d: u64| scenes::rng::uniform(7, &[i, d]);
+        footprint.extend((0..900).map(|i| Vec2::new(-0.2, -0.1) + 0.05 * Vec2::new(u(i, 0), u(i, 1))));
+        heights.extend(heights_between(0.079, 0.081, 900, 8));
+        let mut objects = vec![(0..n_mug).collect::<Vec<usize>>(), (n_mug..footprint.len()).collect()];
+        let far = (haze_from..n_mug).filter(|&i| footprint[i].distance(c) > 0.035 + 0.045).count();
+        let cut = trim_skirts(&mut objects, &footprint, &heights, 0.045);
+        assert!((cut as i64 - far as i64).abs() <= far as i64 / 20, "cut {cut} of the {far} haze points beyond 45 mm");
+        assert!((0..haze_from).all(|i| objects[0].contains(&i)), "the wall and the handle stay");
+        assert!(objects[0].iter().all(|&i| footprint[i].distance(c) <= 0.035 + 0.045 + 0.002));
+        assert_eq!(objects[1].len(), 900, "the box keeps its points");
+    }
+
+    #[test]
+    fn a_stretch_of_wall_with_the_handle_joins_the_rest_of_its_mug_and_a_neighbour_stays_apart() {
+        // A mug (wall radius 35 mm, 0–100 mm high) split as a NeRF's is: the 300° of wall
+        // without the handle, and the 60° that carries it with the handle (both standing on the
+        // desk). A cup stands 15 mm from the mug's wall.
+        let (ca, cb) = (Vec2::ZERO, Vec2::new(0.035 + 0.015 + 0.03, 0.0));
+        let mut footprint = arc(ca, 0.035, TAU / 12.0, TAU - TAU / 12.0, 500, 0.002, 1);
+        let mut heights = heights_between(0.0, 0.1, 500, 2);
+        let stretch_from = footprint.len();
+        footprint.extend(arc(ca, 0.035, -TAU / 12.0, TAU / 12.0, 100, 0.002, 3));
+        heights.extend(heights_between(0.0, 0.1, 100, 4));
+        footprint.extend(sector_points(ca, 0.045, 0.063, -0.15, 0.15, 80, 5));
+        heights.extend(heights_between(0.03, 0.07, 80, 6));
+        let cup_from = footprint.len();
+        footprint.extend(arc(cb, 0.03, 0.0, TAU, 500, 0.002, 7));
+        heights.extend(heights_between(0.0, 0.09, 500, 8));
+        let parts = vec![
+            (0..stretch_from).collect::<Vec<usize>>(),
+            (stretch_from..cup_from).collect(),
+            (cup_from..footprint.len()).collect(),
+        ];
+        let mut objects = parts.clone();
+        merge_concentric(&mut objects, &footprint, &heights, 0.025);
+        assert_eq!(objects.len(), 2, "{:?}", objects.iter().map(|o| o.len()).collect::<Vec<_>>());
+        assert_eq!(objects[0].len(), cup_from, "the mug is one");
+        assert_eq!(objects[1], parts[2], "the cup stays apart");
     }
 }

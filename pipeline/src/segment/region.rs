@@ -61,16 +61,19 @@ pub struct MergeInput<'a> {
     pub config: &'a SegmentConfig,
 }
 
-struct Dsu(Vec<usize>);
+/// Disjoint sets over `0..n` (union by smaller root, path halving).
+pub(crate) struct Dsu(pub(crate) Vec<usize>);
 impl Dsu {
-    fn find(&mut self, mut a: usize) -> usize {
+    /// The root of `a`'s set.
+    pub(crate) fn find(&mut self, mut a: usize) -> usize {
         while self.0[a] != a {
             self.0[a] = self.0[self.0[a]];
             a = self.0[a];
         }
         a
     }
-    fn union(&mut self, a: usize, b: usize) {
+    /// Joins the sets of `a` and `b`.
+    pub(crate) fn union(&mut self, a: usize, b: usize) {
         let (a, b) = (self.find(a), self.find(b));
         if a != b {
             let (lo, hi) = (a.min(b), a.max(b));
