@@ -1,9 +1,9 @@
 //! The desk plane P_desk: a seeded RANSAC fit refined by least squares (PCA) on its inliers.
 //!
 //! The plane is `n · p + d = 0` in the cloud's frame (m), with `n` a unit normal oriented *up*:
-//! towards the side of the plane that holds more of the off-plane points (the objects stand on
-//! the desk, so that is their side); when no point lies off the plane, towards `+z` of the
-//! cloud frame. Heights above the desk are `n · p + d`.
+//! towards the side of the plane whose off-plane points (within `orientation_reach`) lie farther
+//! from it in sum (the objects stand on the desk and rise from it, so that is their side); when
+//! no point lies off the plane, towards `+z` of the cloud frame. Heights above the desk are `n · p + d`.
 //!
 //! The desk frame (see [`DeskPlane::cloud_from_desk`]) has its origin at the foot of the
 //! perpendicular from the cloud frame's origin onto the plane, `z = n`, `x` the cloud frame's
@@ -34,7 +34,8 @@ pub struct PlaneConfig {
     pub min_inliers: usize,
     /// Least-squares refinement rounds on the inliers (default 3).
     pub refine_rounds: usize,
-    /// Off-plane points count for orienting the normal only up to this distance, m (default 0.5).
+    /// Off-plane points vote for the side the normal faces with their distance, up to this, m
+    /// (default 0.5).
     pub orientation_reach: f32,
 }
 
@@ -174,13 +175,17 @@ pub fn fit_desk_plane(points: &[Vec3], config: &PlaneConfig) -> Result<DeskPlane
     {
         return Err(PipelineError::NoPlane { points: n, best_inliers: 0, needed });
     }
-    let (mut above, mut below) = (0usize, 0usize);
+    // Off-plane points vote with their distance from it: objects rise up to their height above
+    // the desk, while a depth sensor's ghosts through glass (the desk seen by refraction) lie a
+    // few millimetres below it, and can outnumber the objects' points (seed 3 of the default
+    // preset: 1840 below against 1798 above, but 28 m against 120 m of distance).
+    let (mut above, mut below) = (0f64, 0f64);
     for p in points {
         let h = nrm.dot(*p) + d;
         if h > t && h <= config.orientation_reach {
-            above += 1;
+            above += h as f64;
         } else if h < -t && h >= -config.orientation_reach {
-            below += 1;
+            below -= h as f64;
         }
     }
     if below > above || (below == above && nrm.z < 0.0) {
@@ -215,6 +220,25 @@ mod tests {
         assert_eq!(p.inliers, 3000);
         let q = p.footprint(u * 0.1 + normal * 0.3);
         assert!((p.from_footprint(q) - (u * 0.1 + normal * 0.2)).length() < 1e-5);
+    }
+
+    /// A depth sensor's ghosts through glass, more points than the object but a few millimetres
+    /// under the desk, do not turn the desk upside down: the object rises farther.
+    #[test]
+    fn ghosts_under_the_desk_outnumbering_an_object_do_not_flip_it() {
+        let mut pts: Vec<Vec3> = (0..3000u64)
+            .map(|i| Vec3::new(draw(5, 0, i, 1000) as f32 / 1000.0 - 0.5, draw(5, 1, i, 1000) as f32 / 1000.0 - 0.5, 0.0))
+            .collect();
+        for i in 0..1000u64 {
+            let h = 0.01 + 0.1 * draw(5, 2, i, 1000) as f32 / 1000.0;
+            pts.push(Vec3::new(0.05, 0.05 + 0.02 * draw(5, 3, i, 1000) as f32 / 1000.0, h)); // an object's side
+            pts.push(Vec3::new(-0.1, 0.1 + 0.02 * draw(5, 4, i, 1000) as f32 / 1000.0, -0.005 - 0.004 * (h - 0.01) * 10.0));
+        }
+        for i in 0..200u64 {
+            pts.push(Vec3::new(-0.12, 0.1 + 0.02 * draw(5, 5, i, 1000) as f32 / 1000.0, -0.006)); // more ghosts
+        }
+        let p = fit_desk_plane(&pts, &PlaneConfig::default()).unwrap();
+        assert!(p.normal.z > 0.9999, "{:?}", p.normal);
     }
 
     #[test]
