@@ -2,7 +2,8 @@
 //! geometric (orthogonal-distance) fit by Gauss–Newton, with iterative rejection of points
 //! whose residual exceeds `k` robust standard deviations (1.4826 × the median absolute
 //! residual). On top of them, the ring of an object's footprint ([`fit_footprint_ring`], through
-//! its outer [`contour`]), shared by the segmentation's merge and the pose estimation.
+//! its outer [`contour`]) and the ring of its vertical wall ([`fit_wall_ring`], RANSAC for the
+//! densest annulus, [`fit_annulus`]), shared by the segmentation and the pose estimation.
 use glam::{DVec2, Vec2};
 use nalgebra::{Matrix3, Vector3};
 use std::f32::consts::TAU;
@@ -233,10 +234,9 @@ fn densest(points: &[Vec2], cell: f32, fraction: f32) -> Vec<Vec2> {
 
 /// The circle that the most footprint points lie on (desk frame, m): RANSAC over circles through
 /// three of the densest points (the `pool_fraction` with the most neighbours within about
-/// `half_width`: a wall stacks its points from every height onto its annulus, haze spreads
-/// them), the best refined by a geometric fit to its inliers and counted again. The
-/// vertical wall of a glass, a cup or a can projects onto P_desk as a thin annulus at every
-/// height, while haze around it spreads, so this finds the wall where a fit through the
+/// `half_width`), the best refined by a geometric fit to its inliers and counted again. The
+/// vertical wall of a glass, a cup or a can stacks its points from every height onto one thin
+/// annulus, while haze around it spreads, so this finds the wall where a fit through the
 /// footprint's outer contour is pulled out by the haze. `rms` and `inliers` are those of the
 /// points within `half_width` of the returned circle; `None` for fewer than three points or when
 /// no circle within the radius range has three points on it.
