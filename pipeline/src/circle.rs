@@ -252,7 +252,9 @@ pub fn fit_annulus(points: &[Vec2], search: &AnnulusSearch) -> Option<Circle> {
         (0..search.score_points).map(|i| points[draw(1, i as u64, n)]).collect()
     };
     let pool = densest(points, search.half_width, search.pool_fraction);
-    let on = |pts: &[Vec2], c: Vec2, r: f32| pts.iter().filter(|p| (p.distance(c) - r).abs() <= search.half_width).count();
+    let near = |p: &Vec2, c: Vec2, r: f32| (p.distance(c) - r).abs() <= search.half_width;
+    let on = |pts: &[Vec2], c: Vec2, r: f32| pts.iter().filter(|p| near(p, c, r)).count();
+    let inliers_of = |c: &Circle| -> Vec<Vec2> { points.iter().copied().filter(|p| near(p, c.centre, c.radius)).collect() };
     let mut best: Option<(usize, Vec2, f32)> = None;
     for it in 0..search.iterations as u64 {
         let [a, b, c] = [0, 1, 2].map(|k| pool[draw(2, 3 * it + k, pool.len())]);
@@ -268,8 +270,7 @@ pub fn fit_annulus(points: &[Vec2], search: &AnnulusSearch) -> Option<Circle> {
     let (_, centre, r) = best?;
     let mut circle = Circle { centre, radius: r, rms: 0.0, inliers: 0 };
     for _ in 0..3 {
-        let inliers: Vec<Vec2> =
-            points.iter().copied().filter(|p| (p.distance(circle.centre) - circle.radius).abs() <= search.half_width).collect();
+        let inliers = inliers_of(&circle);
         if inliers.len() < 3 {
             return None;
         }
@@ -278,8 +279,7 @@ pub fn fit_annulus(points: &[Vec2], search: &AnnulusSearch) -> Option<Circle> {
             _ => break,
         }
     }
-    let inliers: Vec<Vec2> =
-        points.iter().copied().filter(|p| (p.distance(circle.centre) - circle.radius).abs() <= search.half_width).collect();
+    let inliers = inliers_of(&circle);
     (inliers.len() >= 3).then(|| with_stats(&inliers, circle.centre.as_dvec2(), circle.radius as f64))
 }
 

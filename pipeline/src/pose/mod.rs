@@ -132,6 +132,13 @@ impl Default for PoseConfig {
     }
 }
 
+impl PoseConfig {
+    /// Whether a contour ring fits within `ring_max_relative_rms` of its radius.
+    fn ring_is_clean(&self, ring: &Circle) -> bool {
+        ring.rms <= self.ring_max_relative_rms * ring.radius
+    }
+}
+
 /// A symmetry class without its parameters: what a class filter names (`complete --classes`,
 /// `[prior] classes`), written as the `class` of a pose in `segmentation.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
@@ -273,9 +280,8 @@ pub fn estimate_pose(segment: &Segment, plane: &DeskPlane, config: &PoseConfig) 
     let (class, yaw, period, protrusion_points) = classify(fp, &segment.heights, height, &ring, wall.as_ref(), bins, config);
     // The contour ring is the finer centre where it is clean (it follows the outer surface in
     // every sector); a key region found about the wall ring of a rough contour is centred there.
-    let rough = ring.rms > config.ring_max_relative_rms * ring.radius;
     let centre = match (class, wall) {
-        (SymmetryClass::KeyRegion, Some(w)) if rough => w.centre,
+        (SymmetryClass::KeyRegion, Some(w)) if !config.ring_is_clean(&ring) => w.centre,
         _ => ring.centre,
     };
     let position = plane.from_footprint(centre);
@@ -327,11 +333,15 @@ fn classify(
     let significant = config.protrusion_min_points.max((config.protrusion_min_fraction * fp.len() as f32).ceil() as usize);
     let clusters = protrusion_clusters(fp, ring.centre, contour_reach, bins);
     let big = clusters.iter().filter(|c| c.len() >= significant).count();
-    let ring_ok = ring.rms <= config.ring_max_relative_rms * ring.radius;
-    let (about, candidates) = match wall {
-        Some(w) => (w, protrusion_clusters(fp, w.centre, w.radius + wall_margin(fp, w, bins, config), bins)),
-        None if ring_ok => (ring, clusters.clone()),
-        None => (ring, Vec::new()),
+    let ring_ok = config.ring_is_clean(ring);
+    let about_wall: Vec<Protrusion>;
+    let (about, candidates): (&Circle, &[Protrusion]) = match wall {
+        Some(w) => {
+            about_wall = protrusion_clusters(fp, w.centre, w.radius + wall_margin(fp, w, bins, config), bins);
+            (w, &about_wall)
+        }
+        None if ring_ok => (ring, &clusters),
+        None => (ring, &[]),
     };
     let handles: Vec<&Protrusion> = candidates
         .iter()
@@ -407,16 +417,17 @@ fn hangs_like_a_handle(
     bins: usize,
     config: &PoseConfig,
 ) -> bool {
-    let quantile = |mut v: Vec<f32>, q: f32| {
+    let sorted = |mut v: Vec<f32>| {
         v.sort_by(f32::total_cmp);
-        v[((v.len() - 1) as f32 * q).round() as usize]
+        v
     };
-    let hs: Vec<f32> = p.members.iter().map(|&i| heights[i]).collect();
-    let reach: Vec<f32> = p.members.iter().map(|&i| fp[i].distance(about.centre) - about.radius).collect();
+    let quantile = |v: &[f32], q: f32| v[((v.len() - 1) as f32 * q).round() as usize];
+    let hs = sorted(p.members.iter().map(|&i| heights[i]).collect());
+    let reach = sorted(p.members.iter().map(|&i| fp[i].distance(about.centre) - about.radius).collect());
     p.sectors as f32 * 360.0 / bins as f32 <= config.key_region_max_width_deg
-        && quantile(hs.clone(), 0.9) - quantile(hs.clone(), 0.1) >= config.key_region_min_height_fraction * d_max
-        && quantile(hs, 0.25) >= config.key_region_min_lift * d_max
-        && quantile(reach, 0.5) >= config.key_region_min_reach
+        && quantile(&hs, 0.9) - quantile(&hs, 0.1) >= config.key_region_min_height_fraction * d_max
+        && quantile(&hs, 0.25) >= config.key_region_min_lift * d_max
+        && quantile(&reach, 0.5) >= config.key_region_min_reach
 }
 
 /// The key region among the protrusions that hang like handles: the only one, or the largest
